@@ -1,0 +1,1 @@
+"""The PTZ gymnasium env, COMPRF reward, training, baselines, logging and the CLI."""

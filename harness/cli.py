@@ -1,0 +1,132 @@
+"""The ``harness`` command line.
+
+The only module that sees every package. Heavy imports (SAPIEN, torch)
+happen inside the commands, so ``harness --help`` is instant. Errors a user
+can cause end in one message and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+__all__ = ["app", "main", "UserError"]
+
+console = Console(stderr=True)
+app = typer.Typer(no_args_is_help=True, add_completion=False, help="Active-vision PTZ experiment harness.")
+scenes_app = typer.Typer(no_args_is_help=True, help="The simulated world: preview and benchmark.")
+detectors_app = typer.Typer(no_args_is_help=True, help="Detector registry: data set, training, export, benchmark.")
+app.add_typer(scenes_app, name="scenes")
+app.add_typer(detectors_app, name="detectors")
+
+
+class UserError(Exception):
+    """An error the user can fix; printed as one line."""
+
+
+def _print_figures(title: str, rows: list[tuple[str, float]], unit: str = "ms") -> None:
+    table = Table(title=title)
+    table.add_column("case")
+    table.add_column(unit, justify="right")
+    for name, value in rows:
+        table.add_row(name, f"{value:.2f}")
+    Console().print(table)
+
+
+# --- doctor ----------------------------------------------------------------------
+@app.command()
+def doctor() -> None:
+    """Print the rendering device SAPIEN finds and the versions of key packages."""
+    import importlib.metadata as md
+    import os
+    import platform
+
+    out = Console()
+    out.print(f"[bold]python[/] {platform.python_version()} on {platform.platform()}")
+    for pkg in ("sapien", "torch", "torchvision", "ultralytics", "onnxruntime", "stable-baselines3", "gymnasium", "rerun-sdk", "mcap"):
+        try:
+            out.print(f"  {pkg:18s} {md.version(pkg)}")
+        except md.PackageNotFoundError:
+            out.print(f"  {pkg:18s} [red]not installed[/]")
+    os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp/xdg-runtime")
+    os.makedirs(os.environ["XDG_RUNTIME_DIR"], exist_ok=True)
+    try:
+        import sapien
+
+        sapien.Scene()  # fails without a usable Vulkan device
+        summary = sapien.render.get_device_summary()
+        out.print("[bold green]SAPIEN rendering device[/]")
+        out.print(summary.strip())
+    except Exception as e:  # noqa: BLE001 - reported, with the fix
+        raise UserError(
+            f"SAPIEN found no rendering device ({e}). Without a GPU it needs Mesa's lavapipe >= 24.3 "
+            "(Debian 12: `apt-get install -t bookworm-backports mesa-vulkan-drivers libvulkan1`; "
+            "the README's set-up does this as root). With an NVIDIA GPU, check `nvidia-smi`."
+        ) from e
+
+
+# --- scenes ----------------------------------------------------------------------
+@scenes_app.command("preview")
+def scenes_preview(
+    out: Path = typer.Option(Path("results/preview.png"), help="PNG to write"),
+    width: int = typer.Option(320, help="tile width"),
+    height: int = typer.Option(240, help="tile height"),
+) -> None:
+    """Write a labelled contact sheet: times of day x weather, every vehicle and decoy, a zoom series."""
+    from scenes.preview import contact_sheet
+
+    path = contact_sheet(out, width=width, height=height)
+    Console().print(f"wrote {path}")
+
+
+@scenes_app.command("bench")
+def scenes_bench(frames: int = typer.Option(40, help="frames per case")) -> None:
+    """Print ms per frame (320x240 and 640x480; day, night, fog) and ms per PTZ step."""
+    from scenes.preview import benchmark
+
+    _print_figures("world rendering", benchmark(frames))
+
+
+def main(argv: Optional[List[str]] = None) -> None:
+    """Entry point of the ``harness`` console command."""
+    from pydantic import ValidationError
+
+    try:
+        app(args=argv, standalone_mode=False)
+    except UserError as e:
+        console.print(f"[bold red]error:[/] {e}")
+        sys.exit(2)
+    except ValidationError as e:
+        console.print(f"[bold red]invalid configuration:[/] {_validation_message(e)}")
+        sys.exit(2)
+    except (FileNotFoundError, ValueError, KeyError) as e:
+        console.print(f"[bold red]error:[/] {e}")
+        sys.exit(2)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        sys.exit(1)
+    except Exception as e:  # click usage errors carry their own exit code
+        import click
+
+        if isinstance(e, click.ClickException):
+            e.show()
+            sys.exit(e.exit_code)
+        raise
+
+
+def _validation_message(e) -> str:
+    parts = []
+    for err in e.errors():
+        loc = ".".join(str(p) for p in err["loc"]) or "(root)"
+        parts.append(f"{loc}: {err['msg']}")
+    return "; ".join(parts)
+
+
+if __name__ == "__main__":
+    main()

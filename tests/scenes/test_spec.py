@@ -1,0 +1,64 @@
+import pytest
+from pydantic import ValidationError
+
+from scenes.camera import PTZCamera, PTZCommand
+from scenes.spec import CameraSpec, ScenarioSpec, WeatherSpec, random_scenario
+import numpy as np
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"hour": 25}, "hour"),
+        ({"speed_level": 8}, "speed_level"),
+        ({"vehicle_type": "tank"}, "vehicle_type"),
+        ({"camera": {"zoom_min": 1.0, "zoom_max": 1.0}}, "zoom range"),
+        ({"camera": {"zoom_min": 0.0}}, "zoom_min"),
+        ({"route": "waypoints"}, "waypoints"),
+        ({"vehicle_color": (2.0, 0.0, 0.0)}, "vehicle_color"),
+        ({"colour": (1, 1, 1)}, "colour"),
+    ],
+)
+def test_invalid_specs_name_the_field(kwargs, field):
+    with pytest.raises(ValidationError) as e:
+        ScenarioSpec(**kwargs)
+    assert field in str(e.value)
+
+
+def test_unknown_weather_preset_suggests():
+    with pytest.raises(ValueError, match="did you mean 'fog'"):
+        WeatherSpec.preset("fgo")
+
+
+def test_spec_roundtrips_through_json():
+    spec = random_scenario(np.random.default_rng(3), decoy_prob=1.0)
+    assert ScenarioSpec.model_validate_json(spec.model_dump_json()) == spec
+
+
+def test_random_scenario_is_seeded():
+    a = random_scenario(np.random.default_rng(7))
+    b = random_scenario(np.random.default_rng(7))
+    c = random_scenario(np.random.default_rng(8))
+    assert a == b and a != c
+
+
+def test_action_duration_and_limits():
+    cam = PTZCamera(CameraSpec(t_base_s=2.0, pan_speed_dps=10.0, pan_limits_deg=(-20.0, 20.0)))
+    cam.reset(0.0, 0.0, 4.0)
+    assert cam.action_duration() == pytest.approx(0.5)
+    cam.apply(PTZCommand.LEFT, cam.action_duration())
+    assert cam.state.pan_deg == pytest.approx(5.0)
+    for _ in range(20):
+        cam.apply(PTZCommand.RIGHT, 1.0)
+    assert cam.state.pan_deg == pytest.approx(-20.0)
+    for _ in range(100):
+        cam.apply(PTZCommand.ZOOM_IN, 1.0)
+    assert cam.state.zoom == cam.spec.zoom_max
+
+
+def test_field_of_view_shrinks_with_zoom():
+    cam = PTZCamera(CameraSpec(base_hfov_deg=60.0))
+    cam.reset(0, 0, 1.0)
+    f1 = cam.hfov_rad()
+    cam.reset(0, 0, 4.0)
+    assert np.tan(cam.hfov_rad() / 2) == pytest.approx(np.tan(f1 / 2) / 4)

@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from scenes.routes import route_for
+from scenes.spec import DECOY_TYPES, VEHICLE_TYPES, DecoySpec, ScenarioSpec, WeatherSpec
+from scenes.camera import look_at_angles
+
+
+def centred(**kw):
+    return ScenarioSpec(aim_offset_frac=0.0, **kw)
+
+
+def test_same_seed_same_frame(world):
+    spec = ScenarioSpec.with_weather("rain", seed=11, route="medium", hour=15.0)
+    a = world.initialize(spec).rgb
+    world.step(0)
+    b = world.initialize(spec).rgb
+    assert np.array_equal(a, b)
+    other = world.initialize(spec.model_copy(update={"seed": 12})).rgb
+    assert not np.array_equal(a, other)
+
+
+def test_zoom_8x_grows_box_about_64_fold(world):
+    areas = {}
+    for z in (1.0, 8.0):
+        f = world.initialize(centred(route="medium", vehicle_type="suv", initial_zoom=z))
+        x0, y0, x1, y1 = f.target.box
+        areas[z] = (x1 - x0) * (y1 - y0)
+    ratio = areas[8.0] / areas[1.0]
+    assert 64 * 0.75 <= ratio <= 64 * 1.25, ratio
+
+
+def test_night_darker_than_noon(world):
+    noon = world.initialize(centred(hour=12.0)).rgb.mean()
+    night = world.initialize(centred(hour=23.0)).rgb.mean()
+    assert night < 0.5 * noon
+
+
+def _contrast(frame, box):
+    x0, y0, x1, y1 = (int(v) for v in box)
+    patch = frame.rgb[y0:y1, x0:x1].astype(float).mean(axis=2)
+    return patch.std()
+
+
+def test_fog_lowers_far_contrast_more_than_near(world):
+    ratios = {}
+    for route, zoom in (("near", 2.0), ("far", 7.0)):  # similar pixel size, different distance
+        clear = world.initialize(centred(route=route, initial_zoom=zoom, vehicle_color=(0.9, 0.9, 0.9)))
+        fog = world.initialize(centred(route=route, initial_zoom=zoom, vehicle_color=(0.9, 0.9, 0.9),
+                                       weather=WeatherSpec.preset("fog"), weather_name="fog"))
+        ratios[route] = _contrast(fog, clear.target.box) / _contrast(clear, clear.target.box)
+    assert ratios["far"] < ratios["near"] < 1.0, ratios
+
+
+@pytest.mark.parametrize("name", VEHICLE_TYPES)
+def test_every_vehicle_type_has_a_box(world, name):
+    f = world.initialize(centred(route="near", vehicle_type=name, initial_zoom=2.0))
+    t = f.target
+    assert t is not None and t.cls == "vehicle" and t.name == name
+    assert t.box[2] > t.box[0] and t.box[3] > t.box[1] and t.pixels > 50
+
+
+@pytest.mark.parametrize("kind", DECOY_TYPES)
+def test_every_decoy_has_a_box(world, kind):
+    spec = ScenarioSpec(route="near", along_m=80.0, decoys=[DecoySpec(kind=kind, route="near", along_m=0.0)])
+    pan, tilt = look_at_angles(world.ptz.position(), [41.8, 0.0, 0.9])
+    f = world.initialize(spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt, "initial_zoom": 3.0}))
+    decoys = [o for o in f.objects if o.cls == "decoy"]
+    assert len(decoys) == 1 and decoys[0].name == kind and decoys[0].pixels > 50
+
+
+def test_vehicles_move_in_simulated_time(world):
+    spec = centred(route="drive", speed_level=7)
+    world.initialize(spec)
+    y0 = world._active[0][0].pose_xyyaw[1]
+    dt = sum(world.step(6) for _ in range(3))
+    y1 = world._active[0][0].pose_xyyaw[1]
+    assert dt == pytest.approx(6.0)  # 3 stays of T_base / 1 at zoom 1
+    assert y1 - y0 == pytest.approx(12.5 * 6.0)
+
+
+def test_time_flow_runs_into_night(world):
+    spec = centred(hour=17.0, time_flow=1800.0)  # half an hour of sky per simulated second
+    first = world.initialize(spec).rgb.mean()
+    for _ in range(4):
+        world.step(6)
+    assert world.hour == pytest.approx(17.0 + 4 * 2.0 * 1800 / 3600)
+    assert world.render().rgb.mean() < first
+
+
+def test_waypoint_route_follows_points():
+    spec = ScenarioSpec(route="waypoints", waypoints=[(50.0, -10.0), (50.0, 10.0)], waypoint_speed_mps=4.0)
+    r = route_for(spec)
+    assert r.pose(0.0)[:2] == (50.0, -10.0)
+    assert r.pose(2.5)[:2] == pytest.approx((50.0, 0.0))
+    assert r.pose(100.0)[:2] == pytest.approx((50.0, 10.0))
