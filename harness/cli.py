@@ -92,6 +92,22 @@ def scenes_bench(frames: int = typer.Option(40, help="frames per case")) -> None
     _print_figures("world rendering", benchmark(frames))
 
 
+# --- detectors -------------------------------------------------------------------------
+@detectors_app.command("dataset")
+def detectors_dataset(
+    out: Path = typer.Option(Path("runs/datasets/synth"), help="folder to write (replaced when done)"),
+    train: int = typer.Option(2000, min=1, help="training images"),
+    val: int = typer.Option(300, min=1, help="validation images"),
+    seed: int = typer.Option(0, min=0, help="seed of every scenario"),
+    width: int = typer.Option(320), height: int = typer.Option(240),
+) -> None:
+    """Render a labelled data set (YOLO txt + COCO json) from the simulated world."""
+    from detectors.dataset import DatasetConfig, render_dataset
+
+    path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height))
+    Console().print(f"wrote {path}")
+
+
 def main(argv: Optional[List[str]] = None) -> None:
     """Entry point of the ``harness`` console command."""
     from pydantic import ValidationError

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .atmosphere import Lighting, composite_weather, lighting_for
+from .atmosphere import Lighting, composite_weather, fog_coefficient, lighting_for
 from .meshes import MeshBatch
 from .camera import PTZCamera, PTZCommand, look_at_angles
 from .routes import ROAD_HALF_LENGTH_M, Route, route_for
@@ -55,6 +55,7 @@ class GroundTruth:
     pixels: int
     distance_m: float
     is_target: bool
+    transmittance: float = 1.0  # share of the object's light that gets through the fog
 
 
 @dataclass
@@ -357,6 +358,7 @@ class World:
 
     def _ground_truth(self, seg: np.ndarray) -> list[GroundTruth]:
         h, w = seg.shape
+        k = fog_coefficient(self.spec.weather)
         found = []
         for inst, _, is_target in self._active:
             x, y, yaw = inst.pose_xyyaw
@@ -374,6 +376,7 @@ class World:
             if len(xs) == 0:
                 continue
             box = (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
+            dist = float(np.linalg.norm(np.array([x, y, 0.8]) - self.ptz.position()))
             found.append(
                 GroundTruth(
                     name=inst.model.name,
@@ -381,8 +384,9 @@ class World:
                     box=box,
                     visible_fraction=float(inside / full) if full > 0 else 0.0,
                     pixels=int(len(xs)),
-                    distance_m=float(np.linalg.norm(np.array([x, y, 0.8]) - self.ptz.position())),
+                    distance_m=dist,
                     is_target=is_target,
+                    transmittance=float(np.exp(-k * max(dist - self.spec.weather.fog_distance_m, 0.0))),
                 )
             )
         return found

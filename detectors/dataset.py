@@ -1,0 +1,122 @@
+"""Render a labelled detection data set from :mod:`scenes`.
+
+Random time of day, weather, vehicle type, decoys, distance and zoom; boxes
+from the segmentation picture. Written in the YOLO layout
+(``images/{train,val}``, ``labels/{train,val}``, ``data.yaml``) plus COCO
+json for each split, so ultralytics and torchvision train from the same files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from scenes.camera import look_at_angles
+from scenes.spec import ROUTE_DISTANCES_M, CameraSpec, random_scenario
+from scenes.world import Frame, World
+
+from .base import CLASS_NAMES
+
+__all__ = ["DatasetConfig", "render_dataset", "labels_of"]
+
+
+@dataclass
+class DatasetConfig:
+    """What to render."""
+
+    out: str = "runs/datasets/synth"
+    """folder to write (replaced if it exists)"""
+    train: int = 2000
+    """training images"""
+    val: int = 300
+    """validation images"""
+    seed: int = 0
+    """drives every scenario; train and val use disjoint streams of it"""
+    width: int = 320
+    height: int = 240
+    zoom_max: float = 16.0
+    decoy_prob: float = 0.6
+    """chance that a scene has a decoy"""
+    aim_at_decoy_prob: float = 0.35
+    """chance that the camera looks at the decoy instead of the vehicle"""
+    min_box_px: float = 3.0
+    """objects whose box is shorter than this are not labelled"""
+
+
+def labels_of(
+    frame: Frame, min_box_px: float = 3.0, min_visible: float = 0.25, min_transmittance: float = 0.08
+) -> list[tuple[int, tuple[float, float, float, float]]]:
+    """(class id, xyxy box) for every object a person could see in the frame.
+
+    Tiny, mostly truncated and fog-hidden objects are left unlabelled.
+    """
+    out = []
+    for o in frame.objects:
+        too_small = o.box[3] - o.box[1] < min_box_px
+        if too_small or o.visible_fraction < min_visible or o.transmittance < min_transmittance:
+            continue
+        out.append((CLASS_NAMES.index(o.cls), o.box))
+    return out
+
+
+def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
+    zoom = float(math.exp(rng.uniform(0.0, math.log(cfg.zoom_max))))
+    spec = random_scenario(rng, decoy_prob=cfg.decoy_prob, camera=cam, initial_zoom=zoom, aim_offset_frac=0.8)
+    if spec.decoys and rng.random() < cfg.aim_at_decoy_prob:
+        d = spec.decoys[0]
+        pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])
+        hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / zoom))
+        pan += rng.uniform(-0.35, 0.35) * hfov
+        tilt += rng.uniform(-0.3, 0.3) * hfov * cam.height / cam.width
+        spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
+    return spec
+
+
+def render_dataset(cfg: DatasetConfig, world: World | None = None) -> Path:
+    """Render the data set described by ``cfg``; returns the ``data.yaml`` path."""
+    out = Path(cfg.out)
+    tmp = out.with_name(out.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    cam = CameraSpec(width=cfg.width, height=cfg.height, zoom_max=cfg.zoom_max)
+    world = world or World(cam)
+    stats = {"images": 0, "vehicle": 0, "decoy": 0}
+    for split, n, stream in (("train", cfg.train, 0), ("val", cfg.val, 1)):
+        (tmp / "images" / split).mkdir(parents=True)
+        (tmp / "labels" / split).mkdir(parents=True)
+        coco = {"images": [], "annotations": [], "categories": [{"id": i, "name": c} for i, c in enumerate(CLASS_NAMES)]}
+        for i in tqdm(range(n), desc=f"rendering {split}", unit="img"):
+            rng = np.random.default_rng([cfg.seed, stream, i])
+            frame = world.initialize(_scenario(cfg, rng, cam))
+            name = f"{split}_{i:06d}"
+            cv2.imwrite(str(tmp / "images" / split / f"{name}.jpg"), frame.rgb[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 92])
+            lines = []
+            coco["images"].append({"id": i, "file_name": f"images/{split}/{name}.jpg", "width": cfg.width, "height": cfg.height})
+            for cls, (x0, y0, x1, y1) in labels_of(frame, cfg.min_box_px):
+                cx, cy = (x0 + x1) / 2 / cfg.width, (y0 + y1) / 2 / cfg.height
+                bw, bh = (x1 - x0) / cfg.width, (y1 - y0) / cfg.height
+                lines.append(f"{cls} {cx:.6f} {cy:.6f} {bw:.6f} {bh:.6f}")
+                coco["annotations"].append(
+                    {"id": len(coco["annotations"]), "image_id": i, "category_id": cls, "bbox": [x0, y0, x1 - x0, y1 - y0],
+                     "area": (x1 - x0) * (y1 - y0), "iscrowd": 0}
+                )
+                stats[CLASS_NAMES[cls]] += 1
+            (tmp / "labels" / split / f"{name}.txt").write_text("\n".join(lines) + ("\n" if lines else ""))
+            stats["images"] += 1
+        (tmp / f"coco_{split}.json").write_text(json.dumps(coco))
+    (tmp / "data.yaml").write_text(
+        f"path: {out.resolve()}\ntrain: images/train\nval: images/val\nnames:\n"
+        + "".join(f"  {i}: {c}\n" for i, c in enumerate(CLASS_NAMES))
+    )
+    (tmp / "dataset.json").write_text(json.dumps({"config": asdict(cfg), "counts": stats}, indent=2))
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
+    return out / "data.yaml"

@@ -1,0 +1,100 @@
+"""Detector registry: names mapped to lazily imported factories.
+
+Importing this module loads no deep-learning framework: each entry names
+its factory as ``"module:attr"`` and is imported on first use. An unknown
+name fails with the known names and a "did you mean".
+
+Users bring their own detector with :func:`register` (any callable that
+returns a :class:`detectors.base.Detector`), or an ONNX file through the
+``onnx`` entry: ``make_detector("onnx", weights="my_yolox.onnx")``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .base import DetectorError
+
+__all__ = ["WEIGHTS_DIR", "DetectorEntry", "register", "make_detector", "list_detectors", "get_entry", "DEFAULT_DETECTOR"]
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+#: The detector the env runs in the loop unless told otherwise.
+DEFAULT_DETECTOR = "yolov8n-onnx"
+
+
+@dataclass
+class DetectorEntry:
+    """How to build one registered detector.
+
+    :param factory: ``"module:callable"`` imported on first use.
+    :param kwargs: keyword arguments for the factory (weights paths are relative to ``WEIGHTS_DIR``).
+    :param description: one line for ``harness detectors list``.
+    """
+
+    factory: str
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+
+_REGISTRY: dict[str, DetectorEntry] = {
+    "yolov8n": DetectorEntry(
+        "detectors.yolo:YoloDetector", {"weights": "yolov8n.pt"}, "YOLOv8n (ultralytics, PyTorch), trained on rendered scenes"
+    ),
+    "yolov8n-onnx": DetectorEntry(
+        "detectors.onnx:OnnxDetector", {"weights": "yolov8n.onnx"}, "YOLOv8n exported to ONNX, run by ONNX Runtime (default)"
+    ),
+    "ssdlite": DetectorEntry(
+        "detectors.torchvision_models:TorchvisionDetector",
+        {"arch": "ssdlite", "weights": "ssdlite.pt"},
+        "SSDlite320 MobileNetV3 (torchvision), trained on rendered scenes",
+    ),
+    "ssdlite-onnx": DetectorEntry(
+        "detectors.onnx:OnnxDetector", {"weights": "ssdlite.onnx"}, "SSDlite exported to ONNX, run by ONNX Runtime"
+    ),
+    "frcnn": DetectorEntry(
+        "detectors.torchvision_models:TorchvisionDetector",
+        {"arch": "frcnn", "weights": "frcnn.pt"},
+        "Faster R-CNN MobileNetV3-FPN (torchvision), two-stage; stands in for Cascade R-CNN",
+    ),
+    "onnx": DetectorEntry(
+        "detectors.onnx:OnnxDetector", {}, "any YOLOv8/YOLOX-style or torchvision-style ONNX model: pass weights=PATH"
+    ),
+}
+
+
+def register(name: str, factory: str, description: str = "", **kwargs: Any) -> None:
+    """Add or replace a registry entry (``factory`` is ``"module:callable"``)."""
+    _REGISTRY[name] = DetectorEntry(factory, kwargs, description)
+
+
+def list_detectors() -> dict[str, DetectorEntry]:
+    return dict(_REGISTRY)
+
+
+def get_entry(name: str) -> DetectorEntry:
+    if name not in _REGISTRY:
+        close = difflib.get_close_matches(name, _REGISTRY, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise DetectorError(f"unknown detector {name!r}{hint}; known: {', '.join(_REGISTRY)}")
+    return _REGISTRY[name]
+
+
+def make_detector(name: str, **overrides: Any):
+    """Build a registered detector; ``overrides`` replace the entry's keyword arguments.
+
+    :param name: a registry name, see :func:`list_detectors`.
+    """
+    entry = get_entry(name)
+    kwargs = {**entry.kwargs, **overrides}
+    if "weights" in kwargs and kwargs["weights"] is not None:
+        w = Path(kwargs["weights"])
+        kwargs["weights"] = w if w.is_absolute() or w.exists() else WEIGHTS_DIR / w
+    module_name, attr = entry.factory.split(":")
+    factory = getattr(importlib.import_module(module_name), attr)
+    det = factory(**kwargs)
+    det.name = name
+    return det

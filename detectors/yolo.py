@@ -1,0 +1,64 @@
+"""YOLOv8 through ultralytics (AGPL-3.0), run offline."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .base import Detections, Detector, DetectorError
+
+__all__ = ["YoloDetector", "ultralytics_offline", "check_weights"]
+
+
+def ultralytics_offline() -> None:
+    """Keep ultralytics from reaching the network or the user's home folder."""
+    root = Path(__file__).resolve().parent.parent
+    os.environ.setdefault("YOLO_OFFLINE", "1")
+    os.environ.setdefault("YOLO_CONFIG_DIR", str(root / ".cache" / "ultralytics"))
+    Path(os.environ["YOLO_CONFIG_DIR"]).mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("YOLO_VERBOSE", "False")
+
+
+def check_weights(path: Path | str | None) -> Path:
+    """A weights path that exists and is not empty, or a clear error."""
+    if path is None:
+        raise DetectorError("this detector needs weights=PATH")
+    p = Path(path)
+    if not p.is_file():
+        raise DetectorError(f"weights file not found: {p} (train it with `harness detectors train`, or pass weights=PATH)")
+    if p.stat().st_size < 1024:
+        raise DetectorError(f"weights file {p} is too small to be a model ({p.stat().st_size} bytes): corrupt or a placeholder")
+    return p
+
+
+class YoloDetector(Detector):
+    """An ultralytics YOLO model.
+
+    :param weights: a ``.pt`` checkpoint written by ``harness detectors train yolov8n``.
+    :param imgsz: inference size (the long side).
+    """
+
+    def __init__(self, weights: Path | str, imgsz: int = 320, conf: float = 0.05, device: str = "cpu"):
+        super().__init__(conf, device)
+        ultralytics_offline()
+        from ultralytics import YOLO
+
+        path = check_weights(weights)
+        try:
+            self.model = YOLO(str(path), task="detect")
+        except Exception as e:  # noqa: BLE001 - any load failure means a bad file
+            raise DetectorError(f"could not load YOLO weights {path}: {e}") from e
+        self.imgsz = imgsz
+
+    def _detect_batch(self, frames: list[np.ndarray]) -> list[Detections]:
+        # ultralytics expects BGR numpy images
+        results = self.model.predict(
+            [f[..., ::-1] for f in frames], imgsz=self.imgsz, conf=self.conf, device=self.device, verbose=False
+        )
+        out = []
+        for r in results:
+            b = r.boxes
+            out.append(Detections(b.xyxy.cpu().numpy(), b.conf.cpu().numpy(), b.cls.cpu().numpy().astype(np.int64)))
+        return out
