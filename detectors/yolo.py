@@ -18,7 +18,6 @@ def ultralytics_offline() -> None:
     os.environ.setdefault("YOLO_OFFLINE", "1")
     os.environ.setdefault("YOLO_CONFIG_DIR", str(root / ".cache" / "ultralytics"))
     Path(os.environ["YOLO_CONFIG_DIR"]).mkdir(parents=True, exist_ok=True)
-    os.environ.setdefault("YOLO_VERBOSE", "False")
 
 
 def check_weights(path: Path | str | None) -> Path:

@@ -108,6 +108,43 @@ def detectors_dataset(
     Console().print(f"wrote {path}")
 
 
+@detectors_app.command("train")
+def detectors_train(
+    name: str = typer.Argument(..., help="yolov8n, ssdlite or frcnn"),
+    data: Path = typer.Option(Path("runs/datasets/synth"), help="data set folder"),
+    epochs: int = typer.Option(10, min=1),
+    batch: int = typer.Option(16, min=1),
+    imgsz: int = typer.Option(320, min=32),
+    lr: float = typer.Option(0.0, min=0.0, help="0: the model's default"),
+    seed: int = typer.Option(0, min=0),
+    out: Path = typer.Option(Path("runs/detectors"), help="checkpoints and logs"),
+    install: bool = typer.Option(True, help="copy the weights and card into detectors/weights/"),
+    resume: bool = typer.Option(False, help="continue from the last checkpoint"),
+) -> None:
+    """Train a detector with progress and checkpoints; validate (mAP@0.5), plot, export ONNX, ship."""
+    from detectors.train import TrainConfig, train_detector
+
+    cfg = TrainConfig(name=name, data=str(data), epochs=epochs, batch=batch, imgsz=imgsz, lr=lr, seed=seed,
+                      out=str(out), install=install, resume=resume)
+    card = train_detector(cfg, command="harness " + " ".join(sys.argv[1:]))
+    Console().print(f"{name}: val mAP@0.5 vehicle {card['val_map50_vehicle']:.3f}, decoy {card['val_map50_decoy']:.3f}; "
+                    f"trained in {card['train_seconds'] / 60:.1f} min")
+
+
+#: Modules that add their own commands: each defines ``register(app: typer.Typer)``.
+_COMMAND_MODULES: tuple[str, ...] = ()
+
+
+def _register_command_modules() -> None:
+    import importlib
+
+    for name in _COMMAND_MODULES:
+        importlib.import_module(name).register(app)
+
+
+_register_command_modules()
+
+
 def main(argv: Optional[List[str]] = None) -> None:
     """Entry point of the ``harness`` console command."""
     from pydantic import ValidationError

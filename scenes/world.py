@@ -297,6 +297,12 @@ class World:
             inst.entity.set_pose(sapien.Pose([x, y, 0.0], q))
             inst.pose_xyyaw = (x, y, yaw)
 
+    def target_position(self) -> np.ndarray:
+        """World position (x, y, z) of the target vehicle's centre."""
+        inst, _, _ = self._active[0]
+        x, y, _ = inst.pose_xyyaw
+        return np.array([x, y, inst.model.height / 2])
+
     def step(self, command: PTZCommand | int) -> float:
         """Run a PTZ command for ``T_base / Z`` simulated seconds while vehicles move; returns the duration."""
         dt = self.ptz.action_duration()

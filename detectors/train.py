@@ -1,0 +1,103 @@
+"""Train registered detectors on a rendered data set and ship their weights.
+
+``harness detectors train NAME`` runs here: training with progress and
+checkpoints under ``runs/detectors/NAME``, validation mAP@0.5 with
+torchmetrics, a confidence-against-height plot, ONNX export, and a card
+(``detectors/weights/NAME.json``) recording the command, seed, data-set
+size, time taken and the validation figures beside the shipped weights.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from .base import DetectorError
+from .registry import WEIGHTS_DIR
+
+__all__ = ["TrainConfig", "train_detector", "TRAINABLE"]
+
+TRAINABLE = ("yolov8n", "ssdlite", "frcnn")
+
+
+@dataclass
+class TrainConfig:
+    """One detector training run."""
+
+    name: str = "yolov8n"
+    """registry name to train: yolov8n, ssdlite or frcnn"""
+    data: str = "runs/datasets/synth"
+    """data set folder written by `harness detectors dataset`"""
+    epochs: int = 10
+    batch: int = 16
+    imgsz: int = 320
+    lr: float = 0.0
+    """0 picks the model's default"""
+    seed: int = 0
+    out: str = "runs/detectors"
+    """where checkpoints and logs go"""
+    install: bool = True
+    """copy the final weights into detectors/weights/ and write their card"""
+    resume: bool = False
+    """continue from the last checkpoint in `out`"""
+
+
+def _dataset_size(data: Path) -> dict:
+    meta = json.loads((data / "dataset.json").read_text())
+    return {"train": meta["config"]["train"], "val": meta["config"]["val"], "seed": meta["config"]["seed"], "counts": meta["counts"]}
+
+
+def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
+    """Train, validate, export and (optionally) install one detector; returns its card."""
+    if cfg.name not in TRAINABLE:
+        raise DetectorError(f"cannot train {cfg.name!r}; trainable: {', '.join(TRAINABLE)}")
+    data = Path(cfg.data)
+    if not (data / "dataset.json").is_file():
+        raise DetectorError(f"no data set at {data}: render one with `harness detectors dataset --out {data}`")
+    run_dir = Path(cfg.out) / cfg.name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    if cfg.name == "yolov8n":
+        from .yolo_train import train_yolo
+
+        weights, onnx_path = train_yolo(cfg, data, run_dir)
+    else:
+        from .torchvision_models import train_torchvision
+
+        weights, onnx_path = train_torchvision(cfg, data, run_dir)
+    train_s = time.time() - t0
+
+    from .evaluate import confidence_by_height, evaluate, load_split, plot_confidence_curves
+    from .registry import make_detector
+
+    samples = load_split(data, "val")
+    det = make_detector(cfg.name, weights=weights)
+    ev = evaluate(det, samples)
+    curve = confidence_by_height(ev["matches"])
+    plot = plot_confidence_curves({cfg.name: curve}, run_dir / "confidence_vs_height.png")
+    card = {
+        "name": cfg.name,
+        "command": command or " ".join(sys.argv),
+        "config": asdict(cfg),
+        "dataset": _dataset_size(data),
+        "train_seconds": round(train_s, 1),
+        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        "val_map50": round(ev["map50"], 4),
+        "val_map50_vehicle": round(ev["map50_vehicle"], 4),
+        "val_map50_decoy": round(ev["map50_decoy"], 4),
+        "confidence_by_height": curve,
+    }
+    (run_dir / "card.json").write_text(json.dumps(card, indent=2))
+    if cfg.install:
+        WEIGHTS_DIR.mkdir(exist_ok=True)
+        shutil.copy2(weights, WEIGHTS_DIR / f"{cfg.name}{Path(weights).suffix}")
+        if onnx_path is not None:
+            shutil.copy2(onnx_path, WEIGHTS_DIR / f"{cfg.name}.onnx")
+        (WEIGHTS_DIR / f"{cfg.name}.json").write_text(json.dumps(card, indent=2))
+        shutil.copy2(plot, WEIGHTS_DIR / f"{cfg.name}_confidence_vs_height.png")
+    return card

@@ -1,0 +1,267 @@
+"""The PTZ camera control env (gymnasium).
+
+One SAPIEN world per process is shared by every env instance in it
+(:func:`shared_world`): the first frame costs seconds, later resets
+milliseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from detectors.base import VEHICLE, Detections, Detector
+from scenes.camera import PTZCommand
+from scenes.spec import CameraSpec, ScenarioSpec, random_scenario
+
+from .reward import RewardConfig, comprf, completion_bonus
+
+__all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "shared_world", "state_from_detections", "ACTION_NAMES"]
+
+ACTION_NAMES = tuple(c.name.lower() for c in PTZCommand)
+
+_WORLD = None
+
+
+def shared_world():
+    """The process's SAPIEN world, built on first use."""
+    global _WORLD
+    if _WORLD is None:
+        from scenes.world import World
+
+        _WORLD = World().build()
+    return _WORLD
+
+
+@dataclass
+class ScenarioDistribution:
+    """What ``reset`` draws scenarios from when it is not given one."""
+
+    hours: tuple[float, float] = (0.0, 24.0)
+    weathers: tuple[str, ...] = ("clear", "overcast", "fog", "rain", "snow")
+    routes: tuple[str, ...] = ("near", "medium", "far", "drive")
+    speed_levels: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
+    decoy_prob: float = 0.0
+    initial_zoom: float = 1.0
+    aim_offset_frac: float = 0.35
+    """random aim offset as a fraction of the field of view (0 centres the target)"""
+
+    def sample(self, rng: np.random.Generator, camera: CameraSpec) -> ScenarioSpec:
+        return random_scenario(
+            rng, hours=self.hours, weathers=self.weathers, routes=self.routes, speed_levels=self.speed_levels,
+            decoy_prob=self.decoy_prob, camera=camera, initial_zoom=self.initial_zoom, aim_offset_frac=self.aim_offset_frac,
+        )
+
+
+def state_from_detections(dets: Detections, width: int, height: int, G: float) -> tuple[np.ndarray, float, bool, np.ndarray | None]:
+    """The paper's state ``[s_x, s_y, s_a]`` from the highest-confidence vehicle box.
+
+    :returns: state, confidence, whether a vehicle was detected, and its box.
+        With nothing detected the state is ``(0, 0, 0)`` and the confidence 0.
+    """
+    best = dets.best(VEHICLE)
+    if best is None:
+        return np.zeros(3, np.float32), 0.0, False, None
+    box, conf = best
+    cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    s_x = (cx - width / 2) / (width / 2)
+    s_y = (cy - height / 2) / (height / 2)
+    area = max(box[2] - box[0], 0) * max(box[3] - box[1], 0) / (width * height)
+    return np.array([s_x, s_y, G * area], np.float32), conf, True, box
+
+
+class PTZEnv(gym.Env):
+    """Steer a PTZ camera until the detector is sure about the target vehicle.
+
+    ## Description
+    A simulated PTZ camera on an 8 m mast overlooks roads at 40, 80 and
+    140 m. A vehicle is parked on one of them or drives along the middle
+    one; it may be far, small, in the dark or in fog. Each step runs one
+    PTZ command for ``T_action = T_base / Z`` simulated seconds (vehicles
+    move meanwhile), renders the view and runs a detector from the
+    registry. The agent is rewarded for centring the most confident
+    vehicle at the expected size and for the detector's confidence
+    (COMPRF, :mod:`harness.reward`).
+
+    ## Action Space
+    ``Discrete(7)``, the paper's order:
+
+    | Num | Action   | Effect                                   |
+    |-----|----------|------------------------------------------|
+    | 0   | right    | pan right at the pan speed               |
+    | 1   | left     | pan left                                 |
+    | 2   | up       | tilt up at the tilt speed                |
+    | 3   | down     | tilt down                                |
+    | 4   | zoom-in  | zoom in at the zoom speed                |
+    | 5   | zoom-out | zoom out                                 |
+    | 6   | stay     | hold still (time passes, vehicles move)  |
+
+    ## Observation Space
+    ``Box(3,)`` float32 ``[s_x, s_y, s_a]`` of the highest-confidence
+    ``vehicle`` detection: ``s_x, s_y`` in [-1, 1] are the box centre's
+    offset from the image centre over half the width/height (positive:
+    right/below); ``s_a = G * box area / image area`` with ``G = 1 / a_e``,
+    so 1 at the expected area. Nothing detected: ``(0, 0, 0)``.
+
+    ## Rewards
+    ``r = 0.7 r_pos + 0.3 r_con``, set to 0 below ``r_thres``; plus
+    ``300 - s_t`` on the step that ends the episode by success.
+
+    ## Starting State
+    A scenario drawn from :class:`ScenarioDistribution` with the env's
+    ``np_random`` (or the ``ScenarioSpec`` passed as ``options["scenario"]``);
+    the camera aims at the target with a random offset at zoom 1.
+
+    ## Episode End
+    Terminated when the confidence stays above 0.9 for 20 consecutive
+    actions (success); truncated after 256 actions. ``info["end_reason"]``
+    says which.
+
+    ## Arguments
+    ``detector`` (registry name or a :class:`Detector`), ``reward``
+    (:class:`RewardConfig`), ``camera`` (:class:`CameraSpec`),
+    ``scenarios`` (:class:`ScenarioDistribution`), ``render_mode``
+    (``"rgb_array"``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        detector: str | Detector = "yolov8n-onnx",
+        reward: RewardConfig | dict | None = None,
+        camera: CameraSpec | dict | None = None,
+        scenarios: ScenarioDistribution | dict | None = None,
+        render_mode: Optional[str] = None,
+        world: Any = None,
+    ):
+        if isinstance(detector, str):
+            from detectors.registry import make_detector
+
+            detector = make_detector(detector)
+        self.detector = detector
+        self.reward_cfg = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
+        self.camera = camera if isinstance(camera, CameraSpec) else CameraSpec(**(camera or {}))
+        self.scenarios = scenarios if isinstance(scenarios, ScenarioDistribution) else ScenarioDistribution(**(scenarios or {}))
+        self.render_mode = render_mode
+        self._world = world
+        G = self.reward_cfg.G
+        self.action_space = spaces.Discrete(len(PTZCommand))
+        self.observation_space = spaces.Box(
+            low=np.array([-1.0, -1.0, 0.0], np.float32), high=np.array([1.0, 1.0, G], np.float32), dtype=np.float32
+        )
+        self.scenario: ScenarioSpec | None = None
+        self.frame = None
+        self.detections: Detections | None = None
+
+    @property
+    def world(self):
+        if self._world is None:
+            self._world = shared_world()
+        return self._world
+
+    # --- gymnasium API ------------------------------------------------------------
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        options = options or {}
+        spec = options.get("scenario")
+        if spec is None:
+            spec = self.scenarios.sample(self.np_random, self.camera)
+        elif isinstance(spec, dict):
+            spec = ScenarioSpec(**spec)
+        self.scenario = spec
+        self.steps = 0
+        self.streak = 0
+        self.total_reward = 0.0
+        self.frame = self.world.initialize(spec)
+        obs, info = self._observe()
+        return self._obs(obs, None), info
+
+    def step(self, action):
+        action = int(action)
+        if not self.action_space.contains(action):
+            raise ValueError(f"action {action!r} is not in Discrete(7)")
+        self.world.step(action)
+        self.frame = self.world.render()
+        self.steps += 1
+        state, info = self._observe()
+        cfg = self.reward_cfg
+        terms = comprf(*state, info["confidence"], info["detected"], cfg)
+        self.streak = self.streak + 1 if info["confidence"] > cfg.success_conf else 0
+        terminated = self.streak >= cfg.success_steps
+        truncated = not terminated and self.steps >= cfg.max_steps
+        reward = terms.reward
+        info.update(r_pos=terms.r_pos, r_con=terms.r_con, reward_unclipped=terms.unclipped, reward_clipped=terms.reward, action=action)
+        if terminated:
+            bonus = completion_bonus(self.steps, cfg)
+            reward += bonus
+            info["r_complete"] = bonus
+            info["end_reason"] = "success"
+        elif truncated:
+            info["r_complete"] = 0.0
+            info["end_reason"] = "truncated"
+        self.total_reward += reward
+        info["steps"] = self.steps
+        info["total_reward"] = self.total_reward
+        return self._obs(state, action), float(reward), terminated, truncated, info
+
+    def render(self):
+        return None if self.frame is None else self.frame.rgb
+
+    # --- internals -------------------------------------------------------------------
+    def _observe(self) -> tuple[np.ndarray, dict]:
+        frame = self.frame
+        h, w = frame.rgb.shape[:2]
+        self.detections = self.detector.detect(frame.rgb)
+        state, conf, detected, box = state_from_detections(self.detections, w, h, self.reward_cfg.G)
+        target = frame.target
+        ptz = self.world.ptz.state
+        info = {
+            "state": state.copy(),
+            "confidence": conf,
+            "detected": detected,
+            "box": None if box is None else np.asarray(box, np.float32),
+            "pan": ptz.pan_deg,
+            "tilt": ptz.tilt_deg,
+            "zoom": ptz.zoom,
+            "time_s": frame.time_s,
+            "gt_box": None if target is None else np.asarray(target.box, np.float32),
+            "gt_visible": 0.0 if target is None else target.visible_fraction,
+            "camera_xyz": self.world.ptz.position(),
+            "target_xyz": self.world.target_position(),
+        }
+        return state, info
+
+    def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
+        return np.clip(state, self.observation_space.low, self.observation_space.high).astype(np.float32)
+
+
+class PTZExtendedEnv(PTZEnv):
+    """``PTZ-v0`` plus opt-in features: detected flag, zoom (0-1 over its range) and the last action one-hot.
+
+    Registered as ``PTZExtended-v0``; never mixed into ``PTZ-v0``'s observation.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        base = self.observation_space
+        n = len(PTZCommand)
+        self.observation_space = spaces.Box(
+            low=np.concatenate([base.low, np.zeros(2 + n, np.float32)]),
+            high=np.concatenate([base.high, np.ones(2 + n, np.float32)]),
+            dtype=np.float32,
+        )
+
+    def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
+        base = super()._obs(state, action)
+        cam = self.camera
+        zoom = (self.world.ptz.state.zoom - cam.zoom_min) / (cam.zoom_max - cam.zoom_min)
+        onehot = np.zeros(len(PTZCommand), np.float32)
+        if action is not None:
+            onehot[action] = 1.0
+        detected = float(state[2] > 0)
+        return np.concatenate([base, [detected, zoom], onehot]).astype(np.float32)

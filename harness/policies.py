@@ -1,0 +1,145 @@
+"""Controllers behind one interface: learned DQN policies and the baselines.
+
+A policy maps the env's observation (and info) to an action. The baselines:
+
+* ``static``: the camera as placed (always ``stay``), Table 1's "detector alone";
+* ``random``: uniform random actions from a seeded generator;
+* ``servo``: what a practitioner would use instead of RL: proportional
+  centring of the best vehicle box, then zoom towards the expected area
+  ``a_e``; zoom out when nothing is detected.
+
+``dqn`` loads an SB3 DQN checkpoint (the shipped default, or ``dqn:PATH``).
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from scenes.camera import PTZCommand
+
+__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
+
+POLICIES_DIR = Path(__file__).resolve().parent / "policies"
+
+
+class PolicyError(ValueError):
+    """Unknown policy name or unusable checkpoint."""
+
+
+class Policy(Protocol):
+    name: str
+
+    def reset(self, seed: int | None = None) -> None: ...
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> int: ...
+
+
+class StaticPolicy:
+    name = "static"
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def act(self, obs, info) -> int:
+        return int(PTZCommand.STAY)
+
+
+class RandomPolicy:
+    name = "random"
+
+    def __init__(self, seed: int = 0):
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def act(self, obs, info) -> int:
+        return int(self.rng.integers(len(PTZCommand)))
+
+
+class ServoPolicy:
+    """Proportional visual servoing: centre first, then zoom to the expected area.
+
+    :param a_e: expected box-area ratio (the reward's).
+    :param G: the state's area gain.
+    :param dead_zone: offsets smaller than this count as centred.
+    """
+
+    name = "servo"
+
+    def __init__(self, a_e: float = 0.03, G: float | None = None, dead_zone: float = 0.12, tolerance: float = 0.35):
+        self.a_e = a_e
+        self.G = G if G is not None else 1.0 / a_e
+        self.dead_zone = dead_zone
+        self.tolerance = tolerance
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def act(self, obs, info) -> int:
+        s_x, s_y, s_a = (float(v) for v in obs[:3])
+        if s_a <= 0:  # nothing detected: widen the view
+            return int(PTZCommand.ZOOM_OUT)
+        if max(abs(s_x), abs(s_y)) > self.dead_zone:
+            if abs(s_x) >= abs(s_y):
+                return int(PTZCommand.RIGHT if s_x > 0 else PTZCommand.LEFT)
+            return int(PTZCommand.DOWN if s_y > 0 else PTZCommand.UP)
+        a = s_a / self.G
+        if a < self.a_e * (1 - self.tolerance):
+            return int(PTZCommand.ZOOM_IN)
+        if a > self.a_e * (1 + 2 * self.tolerance):
+            return int(PTZCommand.ZOOM_OUT)
+        return int(PTZCommand.STAY)
+
+
+class DQNPolicy:
+    """A trained SB3 DQN, acting greedily."""
+
+    def __init__(self, path: Path | str, name: str = "dqn"):
+        from stable_baselines3 import DQN
+
+        p = Path(path)
+        if p.is_dir():
+            p = p / "policy.zip"
+        if not p.is_file():
+            raise PolicyError(f"policy checkpoint not found: {p} (train one with `harness train`)")
+        try:
+            self.model = DQN.load(str(p), device="cpu")
+        except Exception as e:  # noqa: BLE001 - any load failure means a bad file
+            raise PolicyError(f"could not load policy {p}: {e}") from e
+        self.name = name
+        self.path = p
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def act(self, obs, info) -> int:
+        action, _ = self.model.predict(np.asarray(obs, np.float32), deterministic=True)
+        return int(action)
+
+
+#: name -> shipped DQN policies (folders under harness/policies/)
+_SHIPPED = {"dqn": "dqn", "dqn-no-rthres": "dqn_no_rthres", "dqn-no-rpos": "dqn_no_rpos", "dqn-no-rcon": "dqn_no_rcon"}
+POLICY_NAMES = ("static", "random", "servo", *_SHIPPED)
+
+
+def make_policy(name: str, seed: int = 0) -> Policy:
+    """Build a policy by name: a baseline, a shipped DQN, or ``dqn:PATH``."""
+    if name == "static":
+        return StaticPolicy()
+    if name == "random":
+        return RandomPolicy(seed)
+    if name == "servo":
+        return ServoPolicy()
+    if name in _SHIPPED:
+        return DQNPolicy(POLICIES_DIR / _SHIPPED[name], name=name)
+    if name.startswith("dqn:"):
+        return DQNPolicy(name[4:], name=name)
+    close = difflib.get_close_matches(name, POLICY_NAMES, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise PolicyError(f"unknown policy {name!r}{hint}; known: {', '.join(POLICY_NAMES)}, or dqn:PATH")

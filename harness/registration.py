@@ -1,0 +1,20 @@
+"""Gymnasium registration with string entry points (no import of SAPIEN or torch here)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+__all__ = ["register_envs", "ENV_IDS"]
+
+ENV_IDS = {
+    "PTZ-v0": "harness.env:PTZEnv",
+    "PTZExtended-v0": "harness.env:PTZExtendedEnv",
+    "PTZRemote-v0": "harness.remote:PTZRemoteEnv",
+}
+
+
+def register_envs() -> None:
+    """Register the harness envs (idempotent)."""
+    for env_id, entry in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry, max_episode_steps=None, disable_env_checker=False)
