@@ -131,6 +131,66 @@ def detectors_train(
                     f"trained in {card['train_seconds'] / 60:.1f} min")
 
 
+# --- training ------------------------------------------------------------------------
+@app.command()
+def train(
+    config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML config (keys of harness.train.DQNConfig)"),
+    overrides: Optional[List[str]] = typer.Argument(None, help="key=value overrides, e.g. total_timesteps=20000 reward.use_pos=false"),
+    resume: bool = typer.Option(False, help="continue the run in `out` from its last checkpoint"),
+) -> None:
+    """Train a DQN policy (paper hyperparameters by default) with SB3."""
+    from harness.train import load_config, train as run_training
+
+    cfg = load_config(config, overrides or [])
+    from detectors.registry import get_entry
+
+    get_entry(cfg.detector)  # unknown detector: fail before starting workers
+    path = run_training(cfg, resume=resume)
+    Console().print(f"policy saved to {path}")
+
+
+# --- experiment suites ------------------------------------------------------------------
+@app.command()
+def run(
+    suite: str = typer.Argument(..., help="suite name (eval/suites/*.yaml) or a YAML path"),
+    scale: str = typer.Option("quick", help="quick or paper (episodes per cell)"),
+    detectors: Optional[str] = typer.Option(None, help="comma-separated detectors replacing the suite's"),
+    policy: Optional[str] = typer.Option(None, help="learned policy replacing the suite's (baselines stay): dqn, dqn:PATH"),
+    workers: int = typer.Option(1, min=1, help="worker processes (each keeps its SAPIEN scene)"),
+    executor: str = typer.Option("local", help="local or ray"),
+    out: Optional[Path] = typer.Option(None, help="run folder (default runs/SUITE-SCALE)"),
+    resume: bool = typer.Option(False, help="continue an interrupted run, skipping finished episodes"),
+    logs: bool = typer.Option(True, help="write an MCAP and a Rerun file per episode"),
+) -> None:
+    """Run a named experiment suite, then write its tables and figures."""
+    from eval.report import write_report
+    from eval.runner import run_suite
+
+    out = out or Path("runs") / f"{suite}-{scale}"
+    dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
+    run_dir = run_suite(suite, scale=scale, out=out, detectors=dets, policy=policy, workers=workers, executor=executor,
+                        resume=resume, log_episodes=logs)
+    tables_dir = write_report(run_dir, run_dir / "tables")
+    con = Console()
+    con.print(f"results:  {run_dir / 'results.jsonl'}")
+    con.print(f"tables:   {tables_dir / 'tables.md'} (and .csv, .tex, figures)")
+    if logs:
+        con.print(f"episodes: {run_dir / 'episodes'} (open with `harness view {run_dir / 'episodes'}`)")
+    con.print((tables_dir / "tables.md").read_text())
+
+
+@app.command()
+def tables(
+    run_dir: Path = typer.Argument(..., help="a run folder written by `harness run`"),
+    out: Path = typer.Option(Path("results"), help="folder for the tables and figures"),
+) -> None:
+    """Write Tables 1-4 (Markdown, CSV, LaTeX) and the figures for a run."""
+    from eval.report import write_report
+
+    path = write_report(run_dir, out)
+    Console().print(f"wrote tables and figures to {path}")
+
+
 #: Modules that add their own commands: each defines ``register(app: typer.Typer)``.
 _COMMAND_MODULES: tuple[str, ...] = ()
 

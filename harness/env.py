@@ -231,6 +231,10 @@ class PTZEnv(gym.Env):
             "time_s": frame.time_s,
             "gt_box": None if target is None else np.asarray(target.box, np.float32),
             "gt_visible": 0.0 if target is None else target.visible_fraction,
+            "gt_objects": [
+                {"name": o.name, "cls": o.cls, "box": list(o.box), "is_target": o.is_target, "pixels": o.pixels}
+                for o in frame.objects
+            ],
             "camera_xyz": self.world.ptz.position(),
             "target_xyz": self.world.target_position(),
         }

@@ -1,0 +1,178 @@
+"""SSDlite320 MobileNetV3 and Faster R-CNN MobileNetV3-FPN through torchvision.
+
+Both are built without downloaded weights (``weights=None``,
+``weights_backbone=None``) and trained from scratch on the rendered data
+set. Labels count from 1 inside torchvision (0 is background); the adapter
+maps them back to the shared class ids.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .base import CLASS_NAMES, Detections, Detector, DetectorError
+from .yolo import check_weights
+
+__all__ = ["build_model", "TorchvisionDetector", "train_torchvision", "export_torchvision_onnx"]
+
+ARCHS = ("ssdlite", "frcnn")
+
+
+def build_model(arch: str):
+    import torchvision.models.detection as D
+
+    n = len(CLASS_NAMES) + 1
+    if arch == "ssdlite":
+        return D.ssdlite320_mobilenet_v3_large(weights=None, weights_backbone=None, num_classes=n, score_thresh=0.01)
+    if arch == "frcnn":
+        return D.fasterrcnn_mobilenet_v3_large_fpn(
+            weights=None, weights_backbone=None, num_classes=n, min_size=240, max_size=320, box_score_thresh=0.01
+        )
+    raise DetectorError(f"unknown torchvision architecture {arch!r}; known: {', '.join(ARCHS)}")
+
+
+def _load(arch: str, weights: Path):
+    import torch
+
+    model = build_model(arch)
+    try:
+        state = torch.load(str(weights), map_location="cpu", weights_only=True)
+        model.load_state_dict(state["model"] if "model" in state else state)
+    except Exception as e:  # noqa: BLE001 - any failure means unusable weights
+        raise DetectorError(f"could not load {arch} weights {weights}: {e}") from e
+    return model.eval()
+
+
+class TorchvisionDetector(Detector):
+    """A torchvision detection model trained by ``harness detectors train``.
+
+    :param arch: ``ssdlite`` or ``frcnn``.
+    :param weights: state-dict file.
+    """
+
+    def __init__(self, arch: str, weights: Path | str, conf: float = 0.05, device: str = "cpu", threads: int = 2):
+        super().__init__(conf, device)
+        import torch
+
+        torch.set_num_threads(threads)
+        self.model = _load(arch, check_weights(weights)).to(device)
+        self.arch = arch
+
+    def _detect_batch(self, frames: list[np.ndarray]) -> list[Detections]:
+        import torch
+
+        with torch.inference_mode():
+            xs = [torch.from_numpy(f).permute(2, 0, 1).float().div(255).to(self.device) for f in frames]
+            outs = self.model(xs)
+        res = []
+        for o in outs:
+            keep = o["scores"] >= self.conf
+            res.append(Detections(o["boxes"][keep].cpu().numpy(), o["scores"][keep].cpu().numpy(), (o["labels"][keep] - 1).cpu().numpy()))
+        return res
+
+
+class _CocoDataset:
+    def __init__(self, root: Path, split: str, flip: bool):
+        self.root = root
+        coco = json.loads((root / f"coco_{split}.json").read_text())
+        self.images = coco["images"]
+        self.anns: dict[int, list] = {}
+        for a in coco["annotations"]:
+            self.anns.setdefault(a["image_id"], []).append(a)
+        self.flip = flip
+        self.rng = np.random.default_rng(0)
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    def __getitem__(self, i: int):
+        import cv2
+        import torch
+
+        im = self.images[i]
+        img = cv2.imread(str(self.root / im["file_name"]))[..., ::-1]
+        anns = self.anns.get(im["id"], [])
+        boxes = np.array([[x, y, x + w, y + h] for x, y, w, h in (a["bbox"] for a in anns)], np.float32).reshape(-1, 4)
+        labels = np.array([a["category_id"] + 1 for a in anns], np.int64)
+        if self.flip and self.rng.random() < 0.5:
+            img = img[:, ::-1]
+            w = img.shape[1]
+            boxes = boxes[:, [2, 1, 0, 3]] * [-1, 1, -1, 1] + [w, 0, w, 0]
+        x = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float().div(255)
+        return x, {"boxes": torch.from_numpy(boxes.astype(np.float32)), "labels": torch.from_numpy(labels)}
+
+
+def train_torchvision(cfg, data: Path, run_dir: Path) -> tuple[Path, Path | None]:
+    """Train from scratch with AdamW and a cosine schedule; checkpoint every epoch."""
+    import torch
+    from torch.utils.data import DataLoader
+    from tqdm import tqdm
+
+    torch.manual_seed(cfg.seed)
+    model = build_model(cfg.name)
+    ds = _CocoDataset(data, "train", flip=True)
+    loader = DataLoader(ds, batch_size=cfg.batch, shuffle=True, num_workers=0, collate_fn=lambda b: tuple(zip(*b)),
+                        generator=torch.Generator().manual_seed(cfg.seed))
+    lr = cfg.lr or (2e-3 if cfg.name == "ssdlite" else 1e-3)
+    opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=lr, weight_decay=1e-4)
+    total = cfg.epochs * len(loader)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=total, pct_start=0.1)
+    ckpt_dir = run_dir / "checkpoints"
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    start_epoch = 0
+    last = ckpt_dir / "last.pt"
+    if cfg.resume and last.is_file():
+        state = torch.load(str(last), map_location="cpu", weights_only=False)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["opt"])
+        sched.load_state_dict(state["sched"])
+        start_epoch = state["epoch"] + 1
+    log = run_dir / "train_log.jsonl"
+    model.train()
+    for epoch in range(start_epoch, cfg.epochs):
+        t0, losses = time.time(), []
+        bar = tqdm(loader, desc=f"{cfg.name} epoch {epoch + 1}/{cfg.epochs}", unit="batch")
+        for images, targets in bar:
+            loss_dict = model(list(images), list(targets))
+            loss = sum(loss_dict.values())
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+            opt.step()
+            sched.step()
+            losses.append(float(loss))
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+        torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "epoch": epoch}, last)
+        with log.open("a") as f:
+            f.write(json.dumps({"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": round(time.time() - t0, 1)}) + "\n")
+    weights = run_dir / f"{cfg.name}.pt"
+    torch.save({"model": model.state_dict()}, weights)
+    onnx_path = None
+    if cfg.name == "ssdlite":
+        onnx_path = export_torchvision_onnx(cfg.name, weights, run_dir / f"{cfg.name}.onnx")
+    return weights, onnx_path
+
+
+def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, int] = (240, 320)) -> Path:
+    """Export to ONNX with outputs ``boxes, scores, labels`` (the ONNX adapter's torchvision layout)."""
+    import torch
+
+    model = _load(arch, weights)
+
+    class Wrapper(torch.nn.Module):
+        def __init__(self, m):
+            super().__init__()
+            self.m = m
+
+        def forward(self, x):
+            o = self.m(list(x))[0]
+            return o["boxes"], o["scores"], o["labels"]
+
+    dummy = torch.rand(1, 3, *hw)
+    torch.onnx.export(Wrapper(model), (dummy,), str(out), opset_version=17, input_names=["images"],
+                      output_names=["boxes", "scores", "labels"], dynamo=False)
+    return out

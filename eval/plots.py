@@ -1,0 +1,98 @@
+"""Figure 5-style confidence curves, a Table 2 plot and a false-target timeline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_plots"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path)
+    _plt().close(fig)
+    return path
+
+
+def confidence_curves(results, out: Path) -> Path | None:
+    res = sorted((r for r in results if r["suite"] == "confidence" and r["policy"] == "dqn"), key=lambda r: r["id"])
+    if not res:
+        return None
+    det = res[0]["detector"]
+    res = [r for r in res if r["detector"] == det][:10]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    for r in res:
+        ax.plot(r["conf_trace"], lw=1.2, alpha=0.85, label=f"episode {r['episode']}")
+    ax.axhline(0.9, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("step")
+    ax.set_ylabel("max 'vehicle' confidence")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(f"Confidence over the episode, {det} + dqn (cf. paper Figure 5)")
+    ax.legend(fontsize=7, ncol=2)
+    return _save(fig, out / "fig5_confidence_curves.png")
+
+
+def table2_plot(results, out: Path) -> Path | None:
+    suites = [s for s in ("distance", "speed") if any(r["suite"] == s for r in results)]
+    if not suites:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(suites), figsize=(5.5 * len(suites), 4), dpi=110, squeeze=False)
+    for ax, suite in zip(axes[0], suites):
+        res = [r for r in results if r["suite"] == suite]
+        cells = []
+        for r in sorted(res, key=lambda r: r["id"]):
+            if r["cell"] not in cells:
+                cells.append(r["cell"])
+        pols = [p for p in ("dqn", "servo", "random", "static") if any(r["policy"] == p for r in res)]
+        width = 0.8 / max(len(pols), 1)
+        for i, p in enumerate(pols):
+            means = [np.mean([r["R_total"] for r in res if r["cell"] == c and r["policy"] == p] or [np.nan]) for c in cells]
+            stds = [np.std([r["R_total"] for r in res if r["cell"] == c and r["policy"] == p] or [np.nan]) for c in cells]
+            ax.bar(np.arange(len(cells)) + i * width, means, width, yerr=stds, label=p, capsize=2)
+        ax.axhline(285, color="k", ls="--", lw=0.8, label="goal 285")
+        ax.set_xticks(np.arange(len(cells)) + width * (len(pols) - 1) / 2, cells, rotation=20)
+        ax.set_ylabel("R_total")
+        ax.set_title(f"Table 2, {suite} scene")
+        ax.legend(fontsize=7)
+    return _save(fig, out / "table2_rewards.png")
+
+
+def false_target_timeline(results, out: Path) -> Path | None:
+    res = sorted((r for r in results if r["suite"] == "false-target" and r["policy"] == "dqn" and "decoy_trace" in r), key=lambda r: r["id"])
+    if not res:
+        return None
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    ax2 = ax.twinx()
+    for r in res:
+        trace = [np.nan if d is None else d for d in r["decoy_trace"]]
+        line, = ax.plot(trace, lw=1.3, label=f"{r['cell']} ep {r['episode']}: vehicle score on decoy")
+        ax2.plot(r["zoom_trace"], lw=0.8, ls=":", color=line.get_color())
+    ax.axhline(0.5, color="k", ls="--", lw=0.8)
+    ax.set_xlabel("step")
+    ax.set_ylabel("'vehicle' score on the decoy (solid)")
+    ax2.set_ylabel("zoom (dotted)")
+    ax.set_ylim(0, 1.02)
+    ax.set_title("False-target timeline (cf. paper Figure 8)")
+    ax.legend(fontsize=7)
+    return _save(fig, out / "fig8_false_target_timeline.png")
+
+
+def write_plots(results: list[dict], out: Path | str) -> list[Path]:
+    out = Path(out)
+    paths = [confidence_curves(results, out), table2_plot(results, out), false_target_timeline(results, out)]
+    return [p for p in paths if p is not None]

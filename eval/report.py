@@ -1,0 +1,34 @@
+"""Tables, figures and an index for one run folder."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+from .plots import write_plots
+from .runner import read_results
+from .tables import write_tables
+
+__all__ = ["write_report"]
+
+
+def write_report(run_dir: Path | str, out: Path | str) -> Path:
+    """Write the tables and figures of ``run_dir`` to ``out``; returns ``out``."""
+    run_dir, out = Path(run_dir), Path(out)
+    results = read_results(run_dir)
+    if not results:
+        raise FileNotFoundError(f"no finished episodes in {run_dir / 'results.jsonl'}")
+    out.mkdir(parents=True, exist_ok=True)
+    write_tables(results, out)
+    figures = write_plots(results, out)
+    for name in ("run.json", "timing.json", "manifest.json"):
+        if (run_dir / name).is_file() and run_dir.resolve() != out.resolve():
+            shutil.copy2(run_dir / name, out / name)
+    meta = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").is_file() else {}
+    lines = [f"# Results of `{meta.get('suite', '?')}` at scale `{meta.get('scale', '?')}`", "",
+             f"{len(results)} episodes from `{run_dir}`. Regenerate with `harness tables {run_dir} --out {out}`.", ""]
+    lines += [(out / "tables.md").read_text(), ""]
+    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    (out / "README.md").write_text("\n".join(lines) + "\n")
+    return out

@@ -1,0 +1,161 @@
+"""Run a suite's episodes in worker processes (or on Ray) with resumable results.
+
+Results are appended, one JSON line per finished episode, to
+``RUN_DIR/results.jsonl`` by the main process only (flush + fsync per line),
+so a killed run loses at most the episodes in flight. ``--resume`` skips
+every episode whose id is already there; tables are computed from the
+results file alone, so an interrupted-then-resumed run gives the same
+tables as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable, Iterable, Iterator, Optional
+
+from .episode import EpisodeJob, run_episode
+from .suite import SuiteError, SuiteSpec, cell_scenario, expand_suite, load_suite
+
+__all__ = ["plan_jobs", "read_results", "run_suite", "RunError"]
+
+
+class RunError(RuntimeError):
+    """A run that cannot start (e.g. its folder holds another run)."""
+
+
+def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]] = None, policy: Optional[str] = None,
+              log_dir: Optional[Path] = None, run_id: str = "run") -> list[EpisodeJob]:
+    """Every episode of every suite, in a fixed order.
+
+    :param detectors: replace each suite's detectors.
+    :param policy: replace each suite's learned policies (baselines stay).
+    """
+    jobs = []
+    for suite in suites:
+        dets = detectors or suite.detectors
+        learned = [policy] if policy else suite.policies
+        for ci, cell in enumerate(suite.cells):
+            for pol in dict.fromkeys([*learned, *suite.baselines]):  # unique, in order
+                for ep in range(suite.n_episodes(scale, pol)):
+                    spec = cell_scenario(suite, ci, ep)
+                    for det in dets:
+                        jobs.append(EpisodeJob(
+                            id=f"{suite.name}/{cell.name}/{det}/{pol}/{ep}", suite=suite.name, cell=cell.name, detector=det,
+                            policy=pol, episode=ep, seed=suite.seed * 1000 + ci * 100 + ep, scenario_json=spec.model_dump_json(),
+                            max_steps=suite.max_steps, log_dir=str(log_dir) if log_dir else None, run_id=run_id,
+                        ))
+    return jobs
+
+
+def read_results(run_dir: Path | str) -> list[dict]:
+    """Finished episodes; a torn last line (a killed writer) is ignored."""
+    path = Path(run_dir) / "results.jsonl"
+    if not path.is_file():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+def _append(path: Path, record: dict) -> None:
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _local_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
+    if workers <= 1:
+        for job in jobs:
+            yield run_episode(job)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver")) as pool:
+        futures = [pool.submit(run_episode, job) for job in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+def _ray_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
+    import ray
+    from ray.util import ActorPool
+
+    if not ray.is_initialized():
+        ray.init(address=os.environ.get("RAY_ADDRESS") or None, num_cpus=None if os.environ.get("RAY_ADDRESS") else workers,
+                 include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+
+    @ray.remote(num_cpus=1)
+    class Worker:  # keeps its SAPIEN scene between episodes
+        def run(self, job):
+            return run_episode(job)
+
+    pool = ActorPool([Worker.remote() for _ in range(max(workers, 1))])
+    yield from pool.map_unordered(lambda actor, job: actor.run.remote(job), jobs)
+
+
+def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
+              policy: Optional[str] = None, workers: int = 1, executor: str = "local", resume: bool = False,
+              log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None) -> Path:
+    """Run (or resume) a suite; returns the run folder.
+
+    :param log_episodes: write an MCAP and a Rerun file per episode under ``RUN_DIR/episodes``.
+    """
+    if scale not in ("quick", "paper"):
+        raise SuiteError(f"--scale must be 'quick' or 'paper', got {scale!r}")
+    if executor not in ("local", "ray"):
+        raise SuiteError(f"--executor must be 'local' or 'ray', got {executor!r}")
+    suite = load_suite(suite_name)
+    if detectors:
+        from detectors.registry import get_entry
+
+        for d in detectors:
+            get_entry(d)
+    if policy:
+        from harness.policies import POLICY_NAMES
+
+        if policy not in POLICY_NAMES and not policy.startswith("dqn:"):
+            from harness.policies import make_policy
+
+            make_policy(policy)  # raises with the known names
+    run_dir = Path(out)
+    results_path = run_dir / "results.jsonl"
+    meta_path = run_dir / "run.json"
+    meta = {"suite": suite.name, "scale": scale, "detectors": detectors, "policy": policy}
+    if results_path.exists() and not resume:
+        raise RunError(f"{run_dir} already holds a run: pass --resume to continue it, or choose another --out")
+    if resume and meta_path.is_file():
+        old = json.loads(meta_path.read_text())
+        if {k: old.get(k) for k in meta} != meta:
+            raise RunError(f"--resume: {run_dir} holds a different run ({old}); not mixing it with {meta}")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    meta_path.write_text(json.dumps(meta, indent=2))
+    members = expand_suite(suite)
+    log_dir = run_dir / "episodes" if log_episodes else None
+    jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name)
+    done = {r["id"] for r in read_results(run_dir)}
+    todo = [j for j in jobs if j.id not in done]
+    (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
+                                                   "jobs": [asdict(j) | {"scenario_json": None} for j in jobs]}, indent=1))
+    t0 = time.time()
+    stream = _local_pool(todo, workers) if executor == "local" else _ray_pool(todo, workers)
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"{suite.name} ({scale})", unit="episode")
+    for result in stream:
+        _append(results_path, result)
+        bar.update(1)
+        bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}")
+    bar.close()
+    timing = {"seconds": round(time.time() - t0, 1), "episodes_run": len(todo), "episodes_total": len(jobs)}
+    (run_dir / "timing.json").write_text(json.dumps(timing, indent=2))
+    return run_dir

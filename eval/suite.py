@@ -1,0 +1,177 @@
+"""Experiment suites: small YAML files naming registry entries.
+
+A suite lists detectors, policies (the baselines are added unless told
+otherwise) and cells. A cell is one group of scenarios behind one table
+cell: fixed ``ScenarioSpec`` fields plus a seeded distribution for the rest,
+and where the camera aims at the start (``target``, ``decoy`` or ``away``
+so that the target starts out of view). Episode ``i`` of a cell is the same
+scenario for every detector and policy, so comparisons are paired.
+
+Group suites (``paper``) only list ``includes``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from pathlib import Path
+from typing import Literal, Optional
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+__all__ = ["CellSpec", "SuiteSpec", "SUITES_DIR", "list_suites", "load_suite", "expand_suite", "cell_scenario", "SuiteError", "BASELINES"]
+
+SUITES_DIR = Path(__file__).resolve().parent / "suites"
+BASELINES = ("static", "random", "servo")
+Scale = Literal["quick", "paper"]
+
+
+class SuiteError(ValueError):
+    """A suite file that cannot be used; the message names the file and key."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class CellSpec(_Strict):
+    name: str
+    scenario: dict = Field(default_factory=dict, description="ScenarioSpec fields fixed for the cell")
+    distribution: dict = Field(default_factory=dict, description="ScenarioDistribution overrides for the drawn fields")
+    aim: Literal["target", "decoy", "away"] = "target"
+
+
+class SuiteSpec(_Strict):
+    name: str
+    description: str = ""
+    table: Literal["table1", "table2-distance", "table2-speed", "table3", "table4", "cross-domain", "smoke", "group"]
+    detectors: list[str] = Field(default_factory=lambda: ["yolov8n-onnx"])
+    policies: list[str] = Field(default_factory=lambda: ["dqn"])
+    baselines: list[str] = Field(default_factory=lambda: list(BASELINES))
+    cells: list[CellSpec] = Field(default_factory=list)
+    episodes: dict[Scale, int] = Field(default_factory=lambda: {"quick": 3, "paper": 10})
+    baseline_episodes: Optional[dict[Scale, int]] = Field(None, description="episodes per cell for baselines (default: as episodes)")
+    seed: int = Field(0, ge=0)
+    max_steps: int = Field(256, ge=1, le=10_000)
+    includes: list[str] = Field(default_factory=list)
+
+    @field_validator("detectors")
+    @classmethod
+    def _known_detectors(cls, v: list[str]) -> list[str]:
+        from detectors.registry import list_detectors
+
+        known = list_detectors()
+        for name in v:
+            if name not in known:
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ValueError(f"unknown detector {name!r}{hint}; known: {', '.join(known)}")
+        return v
+
+    @field_validator("policies", "baselines")
+    @classmethod
+    def _known_policies(cls, v: list[str]) -> list[str]:
+        from harness.policies import POLICY_NAMES
+
+        for name in v:
+            if name not in POLICY_NAMES and not name.startswith("dqn:"):
+                close = difflib.get_close_matches(name, POLICY_NAMES, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ValueError(f"unknown policy {name!r}{hint}; known: {', '.join(POLICY_NAMES)}")
+        return v
+
+    @model_validator(mode="after")
+    def _check(self) -> "SuiteSpec":
+        if self.table == "group":
+            if not self.includes:
+                raise ValueError("includes: a group suite must include other suites")
+        elif not self.cells:
+            raise ValueError("cells: a suite needs at least one cell")
+        from scenes.spec import ScenarioSpec
+
+        for cell in self.cells:  # fixed fields must be valid scenario fields
+            try:
+                ScenarioSpec(**cell.scenario)
+            except ValidationError as e:
+                err = e.errors()[0]
+                loc = ".".join(str(p) for p in err["loc"])
+                raise ValueError(f"cells.{cell.name}.scenario.{loc}: {err['msg']}") from None
+        return self
+
+    def n_episodes(self, scale: Scale, policy: str) -> int:
+        if policy in BASELINES and self.baseline_episodes is not None:
+            return self.baseline_episodes[scale]
+        return self.episodes[scale]
+
+
+def list_suites() -> list[str]:
+    return sorted(p.stem for p in SUITES_DIR.glob("*.yaml"))
+
+
+def load_suite(name_or_path: str) -> SuiteSpec:
+    """A suite by name (``eval/suites/NAME.yaml``) or by path; errors name the file and key."""
+    p = Path(name_or_path)
+    if not (p.suffix in (".yaml", ".yml") and p.is_file()):
+        p = SUITES_DIR / f"{name_or_path}.yaml"
+        if not p.is_file():
+            known = list_suites()
+            close = difflib.get_close_matches(name_or_path, known, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SuiteError(f"unknown suite {name_or_path!r}{hint}; known: {', '.join(known)}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        raise SuiteError(f"{p}: not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise SuiteError(f"{p}: a suite file must hold a mapping")
+    try:
+        return SuiteSpec(**data)
+    except ValidationError as e:
+        err = e.errors()[0]
+        loc = ".".join(str(x) for x in err["loc"]) or "(root)"
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        raise SuiteError(f"{p}: {loc}: {msg}") from None
+
+
+def expand_suite(suite: SuiteSpec) -> list[SuiteSpec]:
+    """A group suite's members (recursively), or the suite itself."""
+    if suite.table != "group":
+        return [suite]
+    out: list[SuiteSpec] = []
+    for name in suite.includes:
+        out += expand_suite(load_suite(name))
+    return out
+
+
+def cell_scenario(suite: SuiteSpec, cell_index: int, episode: int):
+    """The scenario of episode ``episode`` of a cell: the same for every detector and policy."""
+    from harness.env import ScenarioDistribution
+    from scenes.camera import look_at_angles
+    from scenes.spec import ROUTE_DISTANCES_M, CameraSpec, ScenarioSpec
+
+    cell = suite.cells[cell_index]
+    rng = np.random.default_rng([suite.seed, cell_index, episode])
+    cam = CameraSpec(**cell.scenario.get("camera", {}))
+    spec = ScenarioDistribution(**cell.distribution).sample(rng, cam)
+    spec = ScenarioSpec(**{**spec.model_dump(), **cell.scenario})
+    hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / spec.initial_zoom))
+    eye = [*cam.mount_xy_m, cam.mount_height_m]
+    if cell.aim == "decoy":
+        if not spec.decoys:
+            raise SuiteError(f"suite {suite.name}, cell {cell.name}: aim 'decoy' needs a decoy in the scenario")
+        d = spec.decoys[0]
+        pan, tilt = look_at_angles(eye, [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])
+        pan += rng.uniform(-0.2, 0.2) * hfov / 2
+        spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
+    elif cell.aim == "away":
+        from scenes.routes import route_for
+
+        x, y, _ = route_for(spec).pose(0.0)
+        pan, tilt = look_at_angles(eye, [x, y, 0.8])
+        pan += rng.choice([-1, 1]) * rng.uniform(0.6, 0.9) * hfov  # target just outside the view
+        spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
+    return spec

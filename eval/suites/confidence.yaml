@@ -1,0 +1,18 @@
+# Table 1 and Figure 5: each detector alone (first frame, camera as placed)
+# against detector + policy (mean confidence over the episode's last 20 steps).
+name: confidence
+description: Random target positions; each detector alone vs detector + policy (Table 1, Figure 5)
+table: table1
+detectors: [yolov8n-onnx, ssdlite-onnx, frcnn]
+policies: [dqn]
+baselines: [static, random, servo]
+cells:
+  - name: random
+    distribution:
+      routes: [medium, far]
+      hours: [7.0, 18.0]
+      weathers: [clear, overcast, rain]
+      aim_offset_frac: 0.5
+episodes: {quick: 4, paper: 150}
+baseline_episodes: {quick: 2, paper: 150}
+seed: 100

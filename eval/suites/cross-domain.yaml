@@ -1,0 +1,14 @@
+# Train in daylight, test at night, in fog and in snow (as the DAT benchmark does).
+name: cross-domain
+description: The shipped policy and detector in daylight, at night, in fog and in snow
+table: cross-domain
+detectors: [yolov8n-onnx]
+policies: [dqn]
+cells:
+  - {name: day, distribution: {routes: [medium, far], hours: [9.0, 16.0], weathers: [clear]}}
+  - {name: night, distribution: {routes: [near, medium], hours: [21.0, 23.5], weathers: [clear]}}
+  - {name: fog, distribution: {routes: [near, medium], hours: [9.0, 16.0], weathers: [fog]}}
+  - {name: snow, distribution: {routes: [medium, far], hours: [9.0, 16.0], weathers: [snow]}}
+episodes: {quick: 2, paper: 20}
+baseline_episodes: {quick: 1, paper: 20}
+seed: 600

@@ -1,0 +1,21 @@
+# Table 3 and Figure 8: the camera starts on a decoy at the far end; the real
+# vehicle is parked out of view. Judged false: in the last 20 steps no
+# 'vehicle' detection of 0.5 or more overlaps the decoy.
+name: false-target
+description: Two kinds of decoy at the far end; judged false or not, and when (Table 3, Figure 8)
+table: table3
+detectors: [yolov8n-onnx]
+policies: [dqn]
+cells:
+  - name: cutout
+    scenario: {route: medium, along_m: 120.0, decoys: [{kind: cutout, route: far, along_m: 0.0}]}
+    distribution: {hours: [9.0, 16.0], weathers: [clear]}
+    aim: decoy
+  - name: block
+    scenario: {route: medium, along_m: 120.0, decoys: [{kind: block, route: far, along_m: 0.0}]}
+    distribution: {hours: [9.0, 16.0], weathers: [clear]}
+    aim: decoy
+episodes: {quick: 2, paper: 10}
+baseline_episodes: {quick: 1, paper: 10}
+max_steps: 120
+seed: 400

@@ -1,0 +1,292 @@
+"""Paper Tables 1-4 (and the cross-domain table) from a run's results file.
+
+Every cell shows mean ± std with a 95% bootstrap confidence interval
+(``scipy.stats.bootstrap``, percentile method, fixed random state), the
+number of episodes and seeds behind it, baseline rows, and the paper's
+published figure as the reference column. Goals from the issue tracker
+are checked and a shortfall is written into the table, never tuned away.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+__all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER"]
+
+PAPER = yaml.safe_load((Path(__file__).resolve().parent / "paper_reference.yaml").read_text())
+
+
+@dataclass
+class Stat:
+    mean: float
+    std: float
+    lo: float
+    hi: float
+    n: int
+    seeds: int
+
+    def fmt(self, digits: int = 3, pct: bool = False) -> str:
+        if self.n == 0:
+            return "–"
+        k = 100.0 if pct else 1.0
+        unit = "%" if pct else ""
+        d = 0 if pct else digits
+        return f"{self.mean * k:.{d}f}{unit} ± {self.std * k:.{d}f} [{self.lo * k:.{d}f}, {self.hi * k:.{d}f}] (n={self.n})"
+
+
+def stat(values, seeds=None) -> Stat:
+    """Mean, std and a 95% percentile-bootstrap interval of the mean."""
+    x = np.asarray(list(values), float)
+    n = len(x)
+    if n == 0:
+        return Stat(math.nan, math.nan, math.nan, math.nan, 0, 0)
+    mean, std = float(x.mean()), float(x.std(ddof=1)) if n > 1 else 0.0
+    if n > 1 and np.ptp(x) > 0:
+        from scipy.stats import bootstrap
+
+        res = bootstrap((x,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", random_state=0)
+        lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    else:
+        lo = hi = mean
+    return Stat(mean, std, lo, hi, n, len(set(seeds)) if seeds is not None else n)
+
+
+@dataclass
+class Table:
+    key: str
+    title: str
+    header: list[str]
+    rows: list[list[str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def markdown(self) -> str:
+        out = io.StringIO()
+        out.write(f"### {self.title}\n\n")
+        out.write("| " + " | ".join(self.header) + " |\n")
+        out.write("|" + "---|" * len(self.header) + "\n")
+        for r in self.rows:
+            out.write("| " + " | ".join(r) + " |\n")
+        for n in self.notes:
+            out.write(f"\n{n}\n")
+        return out.getvalue()
+
+    def csv(self) -> str:
+        out = io.StringIO()
+        w = csv.writer(out)
+        w.writerow(self.header)
+        w.writerows(self.rows)
+        return out.getvalue()
+
+    def latex(self) -> str:
+        esc = lambda s: str(s).replace("%", r"\%").replace("±", r"$\pm$").replace("_", r"\_").replace("&", r"\&")  # noqa: E731
+        lines = [r"\begin{table}[t]", r"\centering", rf"\caption{{{esc(self.title)}}}", r"\begin{tabular}{" + "l" * len(self.header) + "}",
+                 r"\toprule", " & ".join(esc(h) for h in self.header) + r" \\", r"\midrule"]
+        lines += [" & ".join(esc(c) for c in r) + r" \\" for r in self.rows]
+        lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
+        return "\n".join(lines) + "\n"
+
+
+def _by(results, **kw):
+    return sorted((r for r in results if all(r.get(k) == v for k, v in kw.items())), key=lambda r: r["id"])
+
+
+def _policies(results, suite):
+    order = []
+    for r in results:
+        if r["suite"] == suite and r["policy"] not in order:
+            order.append(r["policy"])
+    learned = [p for p in order if p not in ("static", "random", "servo")]
+    return learned + [p for p in ("servo", "random", "static") if p in order]
+
+
+def _cells(results, suite):
+    order = []
+    for r in sorted((r for r in results if r["suite"] == suite), key=lambda r: r["id"]):
+        if r["cell"] not in order:
+            order.append(r["cell"])
+    return order
+
+
+def table1(results) -> Table | None:
+    res = [r for r in results if r["suite"] == "confidence"]
+    if not res:
+        return None
+    pols = _policies(res, "confidence")
+    header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + ["gain with dqn", "paper alone", "paper + method"]
+    t = Table("table1", "Table 1: detection confidence, detector alone vs detector + policy (mean ± std [95% CI] (n))", header)
+    gains, shortfalls = [], []
+    dets = []
+    for r in res:
+        if r["detector"] not in dets:
+            dets.append(r["detector"])
+    for det in dets:
+        rows = _by(res, detector=det)
+        eps = {r["episode"]: r for r in rows if r["policy"] == pols[0]}
+        alone = stat([r["first_conf"] for r in eps.values()], [r["seed"] for r in eps.values()])
+        cells = [det, alone.fmt()]
+        main_stat = None
+        for p in pols:
+            sel = _by(res, detector=det, policy=p)
+            s = stat([r["final_conf"] for r in sel], [r["seed"] for r in sel])
+            cells.append(s.fmt())
+            if p == "dqn":
+                main_stat = s
+        if main_stat is not None and main_stat.n and alone.mean > 0:
+            g = (main_stat.mean - alone.mean) / alone.mean * 100
+            gains.append(g)
+            cells.append(f"{g:+.1f}%")
+            if main_stat.mean < 0.95:
+                shortfalls.append(f"{det} + dqn reaches {main_stat.mean:.3f} < 0.95")
+        else:
+            cells.append("–")
+        ref = PAPER["table1"].get(PAPER["table1_match"].get(det, ""), None)
+        cells += [f"{ref['alone'][0]:.3f} ± {ref['alone'][1]:.3f}", f"{ref['policy'][0]:.3f} ± {ref['policy'][1]:.3f}"] if ref else ["–", "–"]
+        t.rows.append(cells)
+    if gains:
+        t.notes.append(f"Average gain with dqn: {np.mean(gains):+.1f}% (paper: +{PAPER['table1']['average_improvement_pct']:.1f}%).")
+    t.notes.append("Goal: every detector + policy at mean confidence 0.95 or more. "
+                   + ("**Falls short:** " + "; ".join(shortfalls) + "." if shortfalls else "Met."))
+    return t
+
+
+def _reward_table(results, suite, key, title, ref_key, goal=285.0) -> Table | None:
+    res = [r for r in results if r["suite"] == suite]
+    if not res:
+        return None
+    pols = _policies(res, suite)
+    header = ["scene"] + [f"{p}: R_total" for p in pols] + ["dqn success", "paper R_total"]
+    t = Table(key, title, header)
+    short = []
+    for cell in _cells(res, suite):
+        row = [cell]
+        for p in pols:
+            sel = _by(res, cell=cell, policy=p)
+            s = stat([r["R_total"] for r in sel], [r["seed"] for r in sel])
+            row.append(s.fmt(1))
+            if p == "dqn" and s.n and s.mean < goal:
+                short.append(f"{cell} {s.mean:.1f}")
+        sel = _by(res, cell=cell, policy="dqn")
+        row.append(stat([float(r["success"]) for r in sel]).fmt(pct=True) if sel else "–")
+        ref = PAPER[ref_key].get(cell)
+        row.append(f"{ref[0]:.3f} ± {ref[1]:.3f}" if ref else "–")
+        t.rows.append(row)
+    t.notes.append(f"Goal: dqn R_total at least {goal:.0f} in every row. "
+                   + ("**Falls short:** " + ", ".join(short) + "." if short else "Met."))
+    t.notes.append("R_total = sum of clipped step rewards + (300 - s_t) on success; about 300 is the maximum.")
+    return t
+
+
+def table3(results) -> Table | None:
+    res = [r for r in results if r["suite"] == "false-target"]
+    if not res:
+        return None
+    pols = _policies(res, "false-target")
+    header = ["false target"] + [f"{p}: judged false" for p in pols] + ["dqn: taken for a vehicle at the start", "dqn: judged false at step (median)", "paper"]
+    t = Table("table3", "Table 3: false targets (judged false = no vehicle box of 0.5+ on the decoy in the last 20 steps)", header)
+    short = []
+    for cell in _cells(res, "false-target"):
+        row = [cell]
+        for p in pols:
+            sel = _by(res, cell=cell, policy=p)
+            k = sum(bool(r.get("judged_false")) for r in sel)
+            row.append(f"{'Yes' if sel and k == len(sel) else 'No'} ({k}/{len(sel)})")
+            if p == "dqn" and sel and k < len(sel):
+                short.append(cell)
+        sel = _by(res, cell=cell, policy="dqn")
+        row.append(f"{sum(bool(r.get('mistaken_at_start')) for r in sel)}/{len(sel)}")
+        steps = [r["judged_false_step"] for r in sel if r.get("judged_false_step") is not None]
+        row.append(f"{np.median(steps):.0f}" if steps else "–")
+        row.append(PAPER["table3"].get(cell, "–"))
+        t.rows.append(row)
+    t.notes.append("Goal: both decoys judged false by dqn. " + ("**Falls short:** " + ", ".join(short) + "." if short else "Met."))
+    return t
+
+
+def table4(results) -> Table | None:
+    res = [r for r in results if r["suite"] == "ablation"]
+    if not res:
+        return None
+    pols = _policies(res, "ablation")
+    cells = _cells(res, "ablation")
+    header = ["policy"] + [f"{c}: success" for c in cells]
+    t = Table("table4", "Table 4: ablations, success rate (confidence > 0.9 for 20 consecutive actions)", header)
+    short = []
+    for p in pols:
+        row = [p]
+        for c in cells:
+            sel = _by(res, cell=c, policy=p)
+            s = stat([float(r["success"]) for r in sel], [r["seed"] for r in sel])
+            row.append(s.fmt(pct=True))
+            if p == "dqn" and s.n and s.mean < 0.9:
+                short.append(f"{c} {s.mean * 100:.0f}%")
+        t.rows.append(row)
+    ref = PAPER["table4"]["full_model"]
+    t.rows.append(["paper, full model"] + [f"{ref[c] * 100:.0f}%" if c in ref else "–" for c in cells])
+    t.notes.append("Goal: the full model (dqn) at 90% success or more in every scene. "
+                   + ("**Falls short:** " + ", ".join(short) + "." if short else "Met."))
+    t.notes.append("The paper's ablation rows lost their check marks in our copy: compare the full model and the ordering only.")
+    return t
+
+
+def cross_domain(results) -> Table | None:
+    res = [r for r in results if r["suite"] == "cross-domain"]
+    if not res:
+        return None
+    pols = _policies(res, "cross-domain")
+    header = ["domain"] + [f"{p}: final confidence" for p in pols] + [f"{p}: success" for p in pols]
+    t = Table("cross_domain", "Cross-domain: daylight vs night, fog and snow", header)
+    for c in _cells(res, "cross-domain"):
+        row = [c]
+        row += [stat([r["final_conf"] for r in _by(res, cell=c, policy=p)]).fmt() for p in pols]
+        row += [stat([float(r["success"]) for r in _by(res, cell=c, policy=p)]).fmt(pct=True) for p in pols]
+        t.rows.append(row)
+    return t
+
+
+def smoke(results) -> Table | None:
+    res = [r for r in results if r["suite"] == "smoke"]
+    if not res:
+        return None
+    t = Table("smoke", "Smoke run", ["policy", "steps", "final confidence", "R_total"])
+    for p in _policies(res, "smoke"):
+        sel = _by(res, policy=p)
+        t.rows.append([p, str(sum(r["steps"] for r in sel)), stat([r["final_conf"] for r in sel]).fmt(), stat([r["R_total"] for r in sel]).fmt(1)])
+    return t
+
+
+def build_tables(results: list[dict]) -> list[Table]:
+    tables = [
+        table1(results),
+        _reward_table(results, "distance", "table2_distance", "Table 2 (distance scene): R_total by route", "table2_distance"),
+        _reward_table(results, "speed", "table2_speed", "Table 2 (speed scene): R_total by speed level", "table2_speed"),
+        table3(results),
+        table4(results),
+        cross_domain(results),
+        smoke(results),
+    ]
+    return [t for t in tables if t is not None]
+
+
+def write_tables(results: list[dict], out: Path | str) -> list[Path]:
+    """Write each table as Markdown, CSV and LaTeX, plus ``tables.md`` with all of them."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    tables = build_tables(results)
+    for t in tables:
+        for ext, text in (("md", t.markdown()), ("csv", t.csv()), ("tex", t.latex())):
+            p = out / f"{t.key}.{ext}"
+            tmp = p.with_name(p.name + ".tmp")
+            tmp.write_text(text)
+            tmp.replace(p)
+            written.append(p)
+    (out / "tables.md").write_text("\n\n".join(t.markdown() for t in tables))
+    written.append(out / "tables.md")
+    return written

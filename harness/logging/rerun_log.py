@@ -1,0 +1,304 @@
+"""Episodes as Rerun ``.rrd`` recordings, one :class:`rerun.RecordingStream` per episode.
+
+Entity paths (:data:`ENTITIES`):
+
+- ``camera/image`` the frame (JPEG, as logged to MCAP), with
+  ``camera/image/detections`` (boxes labelled "class 0.87", coloured by
+  class) and ``camera/image/ground_truth`` (the target's box, white);
+- ``metrics/{confidence,r_pos,r_con,reward,reward_unclipped,total_reward}``,
+  ``state/{s_x,s_y,s_a}`` and ``ptz/{pan,tilt,zoom}`` scalars;
+- ``agent/action`` one text line per step (the chosen action and its reward);
+- ``world/camera`` the PTZ pose (``Transform3D``) with a pinhole frustum at
+  ``world/camera/image``, ``world/target`` and ``world/line_of_sight`` in 3-D;
+- ``episode/config``, ``episode/scenario`` (static JSON documents) and
+  ``episode/summary`` when the episode closes.
+
+Timelines: ``step`` (0 is the reset frame) and ``sim_time`` (the env's
+simulated seconds). A default blueprint lays out the camera, the 3-D scene,
+the metric plots and the action log.
+
+Why the stream is flushed on a short interval: a killed process keeps only
+what reached the file. The SDK's batcher writes every ``flush_tick_s``
+seconds on its own thread, and :class:`RerunEpisodeWriter` also flushes
+every ``flush_every`` steps, so a killed writer's file (no footer) holds every
+step up to the last flush; ``rerun rrd verify --check-footers false`` accepts
+it and :func:`read_rrd` reads it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from .record import StepRecord, camera_quaternion_xyzw, focal_length_px
+
+__all__ = ["ENTITIES", "APPLICATION_ID", "RerunEpisodeWriter", "RrdContents", "read_rrd", "recording_id", "default_blueprint"]
+
+APPLICATION_ID = "ptz-harness"
+
+ENTITIES: dict[str, str] = {
+    "image": "camera/image",
+    "detections": "camera/image/detections",
+    "ground_truth": "camera/image/ground_truth",
+    "confidence": "metrics/confidence",
+    "r_pos": "metrics/r_pos",
+    "r_con": "metrics/r_con",
+    "reward": "metrics/reward",
+    "reward_unclipped": "metrics/reward_unclipped",
+    "total_reward": "metrics/total_reward",
+    "s_x": "state/s_x",
+    "s_y": "state/s_y",
+    "s_a": "state/s_a",
+    "pan": "ptz/pan",
+    "tilt": "ptz/tilt",
+    "zoom": "ptz/zoom",
+    "action": "agent/action",
+    "camera": "world/camera",
+    "pinhole": "world/camera/image",
+    "target": "world/target",
+    "line_of_sight": "world/line_of_sight",
+    "config": "episode/config",
+    "scenario": "episode/scenario",
+    "summary": "episode/summary",
+}
+
+# RGBA 0-255, the same colours as the MCAP annotations.
+_CLASS_COLOURS = {"vehicle": (26, 230, 51, 255), "decoy": (255, 140, 0, 255)}
+_OTHER_COLOUR = (51, 153, 255, 255)
+_GT_COLOUR = (255, 255, 255, 255)
+
+
+def recording_id(run_id: str, episode_id: str) -> str:
+    """The recording id of an episode: run and episode, so the viewer groups and names them."""
+    return f"{run_id}/{episode_id}"
+
+
+def default_blueprint() -> Any:
+    """Camera with boxes and the 3-D scene on the left; rewards, state, PTZ and actions on the right."""
+    import rerun.blueprint as rrb
+
+    E = ENTITIES
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial2DView(origin="camera/image", name="camera"),
+                rrb.Spatial3DView(origin="world", name="scene"),
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/", name="confidence and reward",
+                                   contents=[E["confidence"], E["r_pos"], E["r_con"], E["reward"]]),
+                rrb.TimeSeriesView(origin="state", name="state"),
+                rrb.TimeSeriesView(origin="/", name="pan and tilt (deg)", contents=[E["pan"], E["tilt"]]),
+                rrb.TimeSeriesView(origin="/", name="zoom", contents=[E["zoom"]]),
+                rrb.TextLogView(origin="agent", name="actions"),
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(timeline="step"),
+        collapse_panels=False,
+    )
+
+
+def _json_document(value: Any) -> str:
+    return "```json\n" + json.dumps(value, indent=2, sort_keys=True, default=str) + "\n```"
+
+
+class RerunEpisodeWriter:
+    """Write one episode to an ``.rrd`` file.
+
+    :param path: the file to write (created or replaced).
+    :param run_id: the run's id.
+    :param episode_id: the episode's id.
+    :param config: the run's resolved config, logged as a static document.
+    :param scenario: the scenario (JSON-like), logged as a static document.
+    :param base_hfov_deg: the camera's field of view at zoom 1, for the pinhole.
+    :param flush_every: flush the stream every this many steps (0: only by the batcher's tick).
+    :param flush_tick_s: the SDK batcher's flush interval in seconds.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        run_id: str,
+        episode_id: str,
+        config: Optional[Mapping[str, Any]] = None,
+        scenario: Any = None,
+        base_hfov_deg: float = 60.0,
+        flush_every: int = 5,
+        flush_tick_s: float = 0.2,
+    ):
+        import rerun as rr
+
+        self._rr = rr
+        self.path = Path(path)
+        self.base_hfov_deg = float(base_hfov_deg)
+        self.flush_every = int(flush_every)
+        self.steps_written = 0
+        self.closed = False
+        self._steps_since_flush = 0
+        self.recording_id = recording_id(run_id, episode_id)
+        batcher = rr.ChunkBatcherConfig(flush_tick=float(flush_tick_s))
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id, batcher_config=batcher)
+        self.rec.save(self.path, default_blueprint=default_blueprint())
+        self.rec.send_recording_name(f"{run_id} / {episode_id}")
+        self.rec.send_property("episode", rr.AnyValues(run_id=str(run_id), episode_id=str(episode_id)))
+        self._log_static(config, scenario)
+        self.rec.flush()
+
+    def _log_static(self, config: Optional[Mapping[str, Any]], scenario: Any) -> None:
+        rr, rec, E = self._rr, self.rec, ENTITIES
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        md = "text/markdown"
+        if config is not None:
+            rec.log(E["config"], rr.TextDocument(_json_document(config), media_type=md), static=True)
+        if scenario is not None:
+            rec.log(E["scenario"], rr.TextDocument(_json_document(scenario), media_type=md), static=True)
+        # Series names and colours, so the plots have readable legends.
+        styles = {"confidence": (255, 200, 0), "r_pos": (60, 160, 255), "r_con": (255, 80, 160), "reward": (80, 220, 80),
+                  "reward_unclipped": (150, 150, 150), "total_reward": (200, 120, 255), "s_x": (255, 90, 90),
+                  "s_y": (90, 255, 90), "s_a": (90, 90, 255), "pan": (255, 150, 60), "tilt": (60, 200, 200), "zoom": (220, 220, 80)}
+        for key, colour in styles.items():
+            rec.log(E[key], rr.SeriesLines(names=key, colors=[colour]), static=True)
+
+    def write_step(self, rec: StepRecord) -> None:
+        """Log one step on the ``step`` and ``sim_time`` timelines.
+
+        :param rec: the step, from :func:`~harness.logging.record.make_record`.
+        """
+        if self.closed:
+            raise ValueError(f"{self.path} is closed")
+        rr, r, E = self._rr, self.rec, ENTITIES
+        r.set_time("step", sequence=rec.step)
+        r.set_time("sim_time", duration=rec.time_s)
+        if rec.jpeg is not None:
+            r.log(E["image"], rr.EncodedImage(contents=rec.jpeg, media_type="image/jpeg"))
+        # Empty boxes are logged too: Rerun shows the latest value, so a step without detections must clear them.
+        colours = [_CLASS_COLOURS.get(n, _OTHER_COLOUR) for n in rec.det_class_names]
+        r.log(E["detections"], rr.Boxes2D(array=rec.det_boxes, array_format=rr.Box2DFormat.XYXY, labels=rec.labels,
+                                          colors=colours, show_labels=True))
+        if rec.gt_box is not None:
+            r.log(E["ground_truth"], rr.Boxes2D(array=rec.gt_box[None], array_format=rr.Box2DFormat.XYXY,
+                                                labels=[f"ground truth {rec.gt_visible:.0%} visible"], colors=[_GT_COLOUR],
+                                                show_labels=True))
+        else:
+            r.log(E["ground_truth"], rr.Boxes2D(array=np.zeros((0, 4), np.float32), array_format=rr.Box2DFormat.XYXY))
+
+        scalars = {"confidence": rec.confidence, "s_x": rec.state[0], "s_y": rec.state[1], "s_a": rec.state[2],
+                   "pan": rec.pan_deg, "tilt": rec.tilt_deg, "zoom": rec.zoom, "total_reward": rec.total_reward,
+                   "r_pos": rec.r_pos, "r_con": rec.r_con, "reward": rec.reward, "reward_unclipped": rec.reward_unclipped}
+        for key, value in scalars.items():
+            if not math.isnan(value):  # the reset step has no reward terms: a gap, not a zero
+                r.log(E[key], rr.Scalars(float(value)))
+
+        text = f"{rec.action_name}  reward {rec.reward:.3f}  confidence {rec.confidence:.3f}"
+        if rec.end_reason:
+            text += f"  -> episode ends: {rec.end_reason}"
+        r.log(E["action"], rr.TextLog(text, level="INFO" if not rec.end_reason else "WARN"))
+
+        cam = rec.camera_xyz
+        r.log(E["camera"], rr.Transform3D(translation=cam, quaternion=rr.Quaternion(xyzw=camera_quaternion_xyzw(rec.pan_deg, rec.tilt_deg))))
+        if rec.width:
+            r.log(E["pinhole"], rr.Pinhole(focal_length=focal_length_px(rec.width, self.base_hfov_deg, rec.zoom),
+                                           width=rec.width, height=rec.height, camera_xyz=rr.ViewCoordinates.FLU,
+                                           image_plane_distance=5.0))
+        if rec.target_xyz is not None:
+            r.log(E["target"], rr.Points3D([rec.target_xyz], radii=[1.5], colors=[(255, 50, 50)], labels=["target"]))
+            r.log(E["line_of_sight"], rr.LineStrips3D([[cam, rec.target_xyz]], colors=[(255, 255, 0)], radii=[0.05]))
+
+        self.steps_written += 1
+        self._steps_since_flush += 1
+        if self.flush_every > 0 and self._steps_since_flush >= self.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        """Push everything logged so far to the file."""
+        self.rec.flush()
+        self._steps_since_flush = 0
+
+    def close(self, summary: Optional[Mapping[str, Any]] = None) -> None:
+        """Log the summary, flush, and write the footer.
+
+        :param summary: JSON-like episode summary, logged as ``episode/summary`` and a recording property.
+        """
+        if self.closed:
+            return
+        rr = self._rr
+        if summary is not None:
+            summary = dict(summary)
+            self.rec.log(ENTITIES["summary"], rr.TextDocument(_json_document(summary), media_type="text/markdown"))
+            scalars = {k: v for k, v in summary.items() if isinstance(v, (int, float, str, bool)) and not isinstance(v, bool)}
+            if scalars:
+                self.rec.send_property("summary", rr.AnyValues(**scalars))
+        self.rec.flush()
+        self.rec.disconnect()  # finalises the file sink: footer and manifest
+        self.closed = True
+
+
+# --- reading -------------------------------------------------------------------------
+@dataclass
+class RrdContents:
+    """What :func:`read_rrd` found in a recording: rows per entity path and the scalar series."""
+
+    application_id: str = ""
+    recording_id: str = ""
+    rows: dict[str, int] = field(default_factory=dict)
+    """entity path (no leading slash) -> number of temporal rows"""
+    scalars: dict[str, dict[int, float]] = field(default_factory=dict)
+    """entity path -> {step: value}"""
+    labels: dict[str, dict[int, list[str]]] = field(default_factory=dict)
+    """boxes entity path -> {step: labels}"""
+    boxes: dict[str, dict[int, int]] = field(default_factory=dict)
+    """boxes entity path -> {step: number of boxes}"""
+    texts: dict[str, dict[int, str]] = field(default_factory=dict)
+    """text log entity path -> {step: text}"""
+    static: set[str] = field(default_factory=set)
+    """entity paths with static data"""
+
+
+def read_rrd(path: str | Path) -> RrdContents:
+    """Read an ``.rrd`` file back with Rerun's own reader (footer optional, e.g. a killed writer's file).
+
+    :param path: the ``.rrd`` file.
+    """
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no footer": expected of a killed writer's file
+        reader = RrdReader(path)
+        out = RrdContents()
+        stores = reader.recordings()
+        if stores:
+            out.application_id, out.recording_id = stores[0].application_id, stores[0].recording_id
+        for chunk in reader.stream():
+            entity = chunk.entity_path.lstrip("/")
+            if chunk.is_static:
+                out.static.add(entity)
+                continue
+            rb = chunk.to_record_batch()
+            cols = rb.schema.names
+            if "step" not in cols:
+                continue
+            steps = rb.column("step").to_pylist()
+            out.rows[entity] = out.rows.get(entity, 0) + len(steps)
+            if "Scalars:scalars" in cols:
+                vals = rb.column("Scalars:scalars").to_pylist()
+                series = out.scalars.setdefault(entity, {})
+                for s, v in zip(steps, vals):
+                    if v:
+                        series[int(s)] = float(v[0])
+            if "Boxes2D:half_sizes" in cols:
+                sizes = rb.column("Boxes2D:half_sizes").to_pylist()
+                labels = rb.column("Boxes2D:labels").to_pylist() if "Boxes2D:labels" in cols else [None] * len(steps)
+                for s, hs, lab in zip(steps, sizes, labels):
+                    out.boxes.setdefault(entity, {})[int(s)] = len(hs or [])
+                    out.labels.setdefault(entity, {})[int(s)] = list(lab or [])
+            if "TextLog:text" in cols:
+                for s, t in zip(steps, rb.column("TextLog:text").to_pylist()):
+                    out.texts.setdefault(entity, {})[int(s)] = t[0] if isinstance(t, list) else t
+    return out

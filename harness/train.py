@@ -1,0 +1,218 @@
+"""DQN training of a PTZ policy with Stable-Baselines3 (paper section 4.1).
+
+One readable path, CleanRL-style: a typed config whose defaults are the
+paper's hyperparameters, seeding in one place, then SB3 does the loop.
+Configs come from a YAML file plus ``key=value`` overrides; the run folder
+gets TensorBoard logs, periodic checkpoints with the replay buffer, an
+evaluation callback, and the final ``policy.zip`` beside ``config.yaml``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = ["DQNConfig", "load_config", "train", "latest_checkpoint"]
+
+
+@dataclass
+class DQNConfig:
+    """Paper defaults (section 4.1); what the paper does not give follows SB3's defaults."""
+
+    total_timesteps: int = 158_720
+    """training steps (the paper's 158,720)"""
+    learning_rate: float = 1e-3
+    """Adam learning rate"""
+    buffer_size: int = 20_000
+    """replay buffer size"""
+    batch_size: int = 256
+    gamma: float = 0.995
+    target_update_interval: int = 100
+    """steps between target network updates"""
+    exploration_eps: float = 0.1
+    """constant epsilon of the epsilon-greedy policy"""
+    learning_starts: int = 1000
+    train_freq: int = 4
+    gradient_steps: int = 1
+    net_arch: list[int] = field(default_factory=lambda: [64, 64])
+    """MLP hidden layers (ReLU), Figure 1"""
+    seed: int = 0
+    """seeds the envs, the networks and the exploration: the only seed"""
+    n_envs: int = 1
+    """parallel envs in worker processes (each keeps its own SAPIEN scene)"""
+    detector: str = "yolov8n-onnx"
+    """detector in the loop (the paper trains once and swaps detectors at evaluation)"""
+    env_id: str = "PTZ-v0"
+    reward: dict[str, Any] = field(default_factory=dict)
+    """RewardConfig overrides, e.g. {use_pos: false} for an ablation"""
+    scenarios: dict[str, Any] = field(default_factory=dict)
+    """ScenarioDistribution overrides"""
+    checkpoint_every: int = 10_000
+    """steps between checkpoints (model + replay buffer)"""
+    eval_every: int = 10_000
+    """steps between evaluations (0: none)"""
+    eval_episodes: int = 5
+    out: str = "runs/train/dqn"
+    """run folder"""
+
+    def __post_init__(self):
+        for name, lo in (("total_timesteps", 1), ("buffer_size", 1), ("batch_size", 1), ("n_envs", 1), ("train_freq", 1)):
+            if getattr(self, name) < lo:
+                raise ValueError(f"{name}: must be at least {lo}, got {getattr(self, name)}")
+        if not 0 < self.learning_rate < 1:
+            raise ValueError(f"learning_rate: must be in (0, 1), got {self.learning_rate}")
+        if not 0 <= self.gamma <= 1:
+            raise ValueError(f"gamma: must be in [0, 1], got {self.gamma}")
+        if not 0 <= self.exploration_eps <= 1:
+            raise ValueError(f"exploration_eps: must be in [0, 1], got {self.exploration_eps}")
+
+
+def _coerce(value: str) -> Any:
+    return yaml.safe_load(value)
+
+
+def load_config(path: Path | str | None = None, overrides: list[str] | None = None) -> DQNConfig:
+    """A config from a YAML file plus ``key=value`` overrides (values parsed as YAML).
+
+    Unknown keys fail with the key named.
+    """
+    data: dict[str, Any] = {}
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"config file not found: {p}")
+        loaded = yaml.safe_load(p.read_text()) or {}
+        if not isinstance(loaded, dict):
+            raise ValueError(f"{p}: a config file must hold a mapping of keys to values")
+        data.update(loaded)
+    for item in overrides or []:
+        if "=" not in item:
+            raise ValueError(f"override {item!r} must look like key=value")
+        key, value = item.split("=", 1)
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = _coerce(value)
+    known = {f.name for f in fields(DQNConfig)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        import difflib
+
+        hints = [f"{k!r}" + (f" (did you mean {m[0]!r}?)" if (m := difflib.get_close_matches(k, known, n=1)) else "") for k in unknown]
+        raise ValueError(f"unknown config key(s): {', '.join(hints)}")
+    types = {f.name: f.type for f in fields(DQNConfig)}
+    for k, v in data.items():
+        want = types[k]
+        if want in ("int", int) and not (isinstance(v, int) and not isinstance(v, bool)):
+            raise ValueError(f"{k}: expected an integer, got {v!r}")
+        if want in ("float", float) and not isinstance(v, (int, float)):
+            raise ValueError(f"{k}: expected a number, got {v!r}")
+    return DQNConfig(**data)
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    ckpts = sorted((run_dir / "checkpoints").glob("dqn_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
+    return ckpts[-1] if ckpts else None
+
+
+def _make_env_fn(cfg: DQNConfig, rank: int):
+    def make():
+        import gymnasium as gym
+        from stable_baselines3.common.monitor import Monitor
+
+        import harness  # noqa: F401 - registers the envs in the worker
+
+        env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios)
+        env = Monitor(env, info_keywords=("end_reason",))
+        env.reset(seed=cfg.seed + rank)
+        return env
+
+    return make
+
+
+def make_vec_env(cfg: DQNConfig, offset: int = 0):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    fns = [_make_env_fn(cfg, offset + i) for i in range(cfg.n_envs)]
+    if cfg.n_envs == 1:
+        return DummyVecEnv(fns)
+    return SubprocVecEnv(fns, start_method="forkserver")
+
+
+def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
+    """Train (or resume) a DQN policy; returns the path of the final ``policy.zip``."""
+    import torch
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.utils import set_random_seed
+
+    run = Path(cfg.out)
+    run.mkdir(parents=True, exist_ok=True)
+    set_random_seed(cfg.seed)  # the one place randomness is seeded
+    torch.set_num_threads(1)
+    env = make_vec_env(cfg)
+    ckpt = latest_checkpoint(run) if resume else None
+    if resume and ckpt is None:
+        raise FileNotFoundError(f"--resume: no checkpoint in {run / 'checkpoints'}")
+    if ckpt is not None:
+        try:
+            model = DQN.load(str(ckpt), env=env, device="cpu")
+        except Exception as e:  # noqa: BLE001
+            raise ValueError(f"could not load checkpoint {ckpt}: {e}") from e
+        buffer = ckpt.with_name(ckpt.stem.replace("dqn_", "dqn_replay_buffer_") + ".pkl")
+        if buffer.is_file():
+            model.load_replay_buffer(str(buffer))
+        remaining = max(cfg.total_timesteps - model.num_timesteps, 0)
+    else:
+        model = DQN(
+            "MlpPolicy",
+            env,
+            learning_rate=cfg.learning_rate,
+            buffer_size=cfg.buffer_size,
+            learning_starts=cfg.learning_starts,
+            batch_size=cfg.batch_size,
+            gamma=cfg.gamma,
+            train_freq=cfg.train_freq,
+            gradient_steps=cfg.gradient_steps,
+            target_update_interval=cfg.target_update_interval,
+            exploration_fraction=1e-9,  # epsilon is constant from the start (paper: 0.1)
+            exploration_initial_eps=cfg.exploration_eps,
+            exploration_final_eps=cfg.exploration_eps,
+            policy_kwargs={"net_arch": list(cfg.net_arch)},
+            tensorboard_log=str(run / "tb"),
+            seed=cfg.seed,
+            device="cpu",
+            verbose=0,
+        )
+        remaining = cfg.total_timesteps
+    (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))
+    callbacks = [
+        CheckpointCallback(
+            save_freq=max(cfg.checkpoint_every // cfg.n_envs, 1), save_path=str(run / "checkpoints"), name_prefix="dqn",
+            save_replay_buffer=True,
+        )
+    ]
+    if cfg.eval_every > 0:
+        eval_cfg = DQNConfig(**{**asdict(cfg), "n_envs": 1})
+        eval_env = make_vec_env(eval_cfg, offset=10_000)
+        callbacks.append(
+            EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
+                         log_path=str(run / "eval"), best_model_save_path=str(run / "best"), deterministic=True)
+        )
+    t0 = time.time()
+    model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), progress_bar=progress,
+                reset_num_timesteps=ckpt is None, tb_log_name="dqn")
+    elapsed = time.time() - t0
+    final = run / "policy.zip"
+    model.save(str(final))
+    (run / "training.json").write_text(json.dumps(
+        {"num_timesteps": int(model.num_timesteps), "seconds_this_session": round(elapsed, 1),
+         "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None}, indent=2))
+    env.close()
+    return final
