@@ -38,7 +38,8 @@ class Stat:
         k = 100.0 if pct else 1.0
         unit = "%" if pct else ""
         d = 0 if pct else digits
-        return f"{self.mean * k:.{d}f}{unit} ± {self.std * k:.{d}f} [{self.lo * k:.{d}f}, {self.hi * k:.{d}f}] (n={self.n})"
+        f = lambda v: f"{v * k:.{d}f}{unit}"  # noqa: E731
+        return f"{f(self.mean)} ± {f(self.std)} [{f(self.lo)}, {f(self.hi)}] (n={self.n})"
 
 
 def stat(values, seeds=None) -> Stat:

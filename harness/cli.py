@@ -108,6 +108,57 @@ def detectors_dataset(
     Console().print(f"wrote {path}")
 
 
+@detectors_app.command("list")
+def detectors_list() -> None:
+    """The registered detectors and whether their weights are shipped."""
+    from detectors.registry import WEIGHTS_DIR, list_detectors
+
+    table = Table(title="detectors")
+    for col in ("name", "weights", "description"):
+        table.add_column(col)
+    for name, e in list_detectors().items():
+        w = e.kwargs.get("weights")
+        state = "-" if not w else (w if (WEIGHTS_DIR / w).is_file() else f"{w} (missing)")
+        table.add_row(name, state, e.description)
+    Console().print(table)
+
+
+@detectors_app.command("bench")
+def detectors_bench(frames: int = typer.Option(30, min=1), threads: int = typer.Option(2, min=1)) -> None:
+    """Print inference ms per frame at the env's resolution: PyTorch against ONNX Runtime."""
+    from detectors.bench import benchmark
+
+    _print_figures(f"detector inference, {threads} CPU threads", benchmark(frames, threads=threads))
+
+
+@detectors_app.command("export")
+def detectors_export(
+    name: str = typer.Argument(..., help="yolov8n or ssdlite"),
+    weights: Optional[Path] = typer.Option(None, help="checkpoint (default: the shipped one)"),
+    out: Optional[Path] = typer.Option(None, help="ONNX file to write"),
+) -> None:
+    """Export a trained detector to ONNX (ONNX Runtime runs it through the `onnx` entry)."""
+    from detectors.registry import WEIGHTS_DIR
+    from detectors.yolo import check_weights
+
+    if name == "yolov8n":
+        from detectors.yolo_train import export_yolo_onnx
+
+        src = check_weights(weights or WEIGHTS_DIR / "yolov8n.pt")
+        path = export_yolo_onnx(src)
+    elif name in ("ssdlite", "frcnn"):
+        from detectors.torchvision_models import export_torchvision_onnx
+
+        src = check_weights(weights or WEIGHTS_DIR / f"{name}.pt")
+        path = export_torchvision_onnx(name, src, out or src.with_suffix(".onnx"))
+    else:
+        raise UserError(f"cannot export {name!r}: choose yolov8n, ssdlite or frcnn")
+    if out and Path(path) != out:
+        Path(path).replace(out)
+        path = out
+    Console().print(f"wrote {path}")
+
+
 @detectors_app.command("train")
 def detectors_train(
     name: str = typer.Argument(..., help="yolov8n, ssdlite or frcnn"),
@@ -147,6 +198,27 @@ def train(
     get_entry(cfg.detector)  # unknown detector: fail before starting workers
     path = run_training(cfg, resume=resume)
     Console().print(f"policy saved to {path}")
+
+
+@app.command()
+def bench(
+    what: str = typer.Argument("env", help="env, train or all"),
+    detector: str = typer.Option("yolov8n-onnx"),
+    workers: int = typer.Option(2, min=1, help="N for the vectorised-env figure"),
+    steps: int = typer.Option(200, min=10),
+) -> None:
+    """Print env steps/s (one process and N workers) and DQN training steps/s."""
+    from harness import bench as b
+
+    rows = []
+    if what in ("env", "all"):
+        rows.append(("env steps/s, 1 process", b.env_steps_per_second(detector, steps)))
+        rows.append((f"env steps/s, {workers} worker processes", b.vec_env_steps_per_second(workers, detector, steps)))
+    if what in ("train", "all"):
+        rows.append(("DQN training steps/s (1 env)", b.train_steps_per_second(max(steps * 5, 1000), detector)))
+    if not rows:
+        raise UserError(f"unknown benchmark {what!r}: choose env, train or all")
+    _print_figures("env and training throughput", rows, unit="steps/s")
 
 
 # --- experiment suites ------------------------------------------------------------------
@@ -192,7 +264,7 @@ def tables(
 
 
 #: Modules that add their own commands: each defines ``register(app: typer.Typer)``.
-_COMMAND_MODULES: tuple[str, ...] = ()
+_COMMAND_MODULES: tuple[str, ...] = ("harness.logging.commands",)
 
 
 def _register_command_modules() -> None:

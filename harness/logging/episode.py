@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
@@ -153,6 +153,7 @@ class EpisodeLogger:
         self.jpeg_quality = int(jpeg_quality)
         self.action_names = tuple(action_names)
         self.closed = False
+        self.aborted = False
         self.steps = 0
         self.log_seconds = 0.0
         """wall time spent in :meth:`log_step`, for the overhead figure"""
@@ -260,7 +261,7 @@ class EpisodeLogger:
         :returns: the finished files, by format.
         """
         if self.closed:
-            return dict(self.paths)
+            return dict(self.partial_paths if self.aborted else self.paths)
         summary = dict(_jsonable(dict(summary or {})))
         summary.setdefault("steps_logged", self.steps)
         summary.setdefault("log_ms_per_step", round(1e3 * self.log_seconds / max(self.steps, 1), 3))
@@ -290,6 +291,7 @@ class EpisodeLogger:
         :returns: the partial files, by format.
         """
         if not self.closed:
+            self.aborted = True
             self._finish({"aborted": True, "reason": reason, "steps_logged": self.steps})
         return dict(self.partial_paths)
 

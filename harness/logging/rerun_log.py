@@ -142,6 +142,7 @@ class RerunEpisodeWriter:
         self.steps_written = 0
         self.closed = False
         self._steps_since_flush = 0
+        self._last: dict[str, Any] = {}
         self.recording_id = recording_id(run_id, episode_id)
         batcher = rr.ChunkBatcherConfig(flush_tick=float(flush_tick_s))
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id, batcher_config=batcher)
@@ -201,20 +202,35 @@ class RerunEpisodeWriter:
             text += f"  -> episode ends: {rec.end_reason}"
         r.log(E["action"], rr.TextLog(text, level="INFO" if not rec.end_reason else "WARN"))
 
+        # The 3-D scene is logged only when it changes (Rerun shows the latest value): a third of the
+        # per-step logging time otherwise, and most actions move only one of pose, zoom or target.
         cam = rec.camera_xyz
-        r.log(E["camera"], rr.Transform3D(translation=cam, quaternion=rr.Quaternion(xyzw=camera_quaternion_xyzw(rec.pan_deg, rec.tilt_deg))))
-        if rec.width:
+        pose = (*(float(v) for v in cam), rec.pan_deg, rec.tilt_deg)
+        if self._changed("pose", pose):
+            r.log(E["camera"], rr.Transform3D(translation=cam, quaternion=rr.Quaternion(xyzw=camera_quaternion_xyzw(rec.pan_deg, rec.tilt_deg))))
+        if rec.width and self._changed("optics", (rec.zoom, rec.width, rec.height)):
             r.log(E["pinhole"], rr.Pinhole(focal_length=focal_length_px(rec.width, self.base_hfov_deg, rec.zoom),
                                            width=rec.width, height=rec.height, camera_xyz=rr.ViewCoordinates.FLU,
                                            image_plane_distance=5.0))
-        if rec.target_xyz is not None:
-            r.log(E["target"], rr.Points3D([rec.target_xyz], radii=[1.5], colors=[(255, 50, 50)], labels=["target"]))
-            r.log(E["line_of_sight"], rr.LineStrips3D([[cam, rec.target_xyz]], colors=[(255, 255, 0)], radii=[0.05]))
+        target = None if rec.target_xyz is None else tuple(float(v) for v in rec.target_xyz)
+        if self._changed("target", (pose, target)):
+            if target is not None:
+                r.log(E["target"], rr.Points3D([target], radii=[1.5], colors=[(255, 50, 50)], labels=["target"]))
+                r.log(E["line_of_sight"], rr.LineStrips3D([[cam, target]], colors=[(255, 255, 0)], radii=[0.05]))
+            else:
+                r.log(E["target"], rr.Clear(recursive=False))
+                r.log(E["line_of_sight"], rr.Clear(recursive=False))
 
         self.steps_written += 1
         self._steps_since_flush += 1
         if self.flush_every > 0 and self._steps_since_flush >= self.flush_every:
             self.flush()
+
+    def _changed(self, key: str, value: Any) -> bool:
+        if self._last.get(key) == value:
+            return False
+        self._last[key] = value
+        return True
 
     def flush(self) -> None:
         """Push everything logged so far to the file."""

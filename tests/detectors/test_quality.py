@@ -1,0 +1,79 @@
+"""The shipped detectors on freshly rendered held-out scenes (seeds never used for training)."""
+
+import numpy as np
+import pytest
+
+from detectors.base import VEHICLE
+from detectors.registry import WEIGHTS_DIR, make_detector
+from scenes.camera import look_at_angles
+from scenes.spec import DecoySpec, ScenarioSpec
+
+SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn", "frcnn.pt")) if (WEIGHTS_DIR / w).is_file()]
+
+
+def _vehicle_conf(det, frame):
+    d = det.detect(frame.rgb).of_class(VEHICLE)
+    t = frame.target
+    if t is None or len(d) == 0:
+        return 0.0
+    x0, y0, x1, y1 = t.box
+    ok = [(min(b[2], x1) - max(b[0], x0)) > 0 and (min(b[3], y1) - max(b[1], y0)) > 0 for b in d.boxes]
+    return float(max([s for s, k in zip(d.scores, ok) if k], default=0.0))
+
+
+@pytest.fixture(scope="module")
+def daylight_views(world):
+    """Far targets seen small (zoom 1) and large (zoomed so the box is 48+ px tall)."""
+    small, large = [], []
+    for i, vt in enumerate(["sedan", "suv", "van", "pickup", "sports", "truck"]):
+        base = dict(seed=9000 + i, hour=10.0 + i, route="far", vehicle_type=vt, aim_offset_frac=0.0,
+                    vehicle_color=[(0.7, 0.1, 0.1), (0.1, 0.2, 0.6), (0.85, 0.85, 0.85), (0.1, 0.4, 0.1), (0.9, 0.6, 0.05), (0.3, 0.3, 0.3)][i])
+        small.append(world.initialize(ScenarioSpec(**base, initial_zoom=1.0)))
+        big = world.initialize(ScenarioSpec(**base, initial_zoom=12.0 if vt != "truck" else 7.0))
+        assert big.target.box[3] - big.target.box[1] >= 48
+        large.append(big)
+    return small, large
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_confidence_rises_with_pixel_size(name, daylight_views):
+    det = make_detector(name)
+    small, large = daylight_views
+    c_small = [_vehicle_conf(det, f) for f in small]
+    c_large = [_vehicle_conf(det, f) for f in large]
+    assert np.mean(c_large) > np.mean(c_small) + 0.2, (c_small, c_large)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_median_confidence_on_large_daylight_vehicles(name, daylight_views):
+    det = make_detector(name)
+    c_large = [_vehicle_conf(det, f) for f in daylight_views[1]]
+    assert np.median(c_large) >= 0.9, c_large
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("kind", ["cutout", "block"])
+def test_large_decoys_are_not_called_vehicle(world, name, kind):
+    det = make_detector(name)
+    pan, tilt = look_at_angles(world.ptz.position(), [41.8, 0.0, 0.9])
+    scores = []
+    for i, zoom in enumerate((3.0, 4.0)):
+        spec = ScenarioSpec(seed=9100 + i, hour=11.0, route="near", along_m=90.0, initial_zoom=zoom,
+                            decoys=[DecoySpec(kind=kind, route="near", along_m=0.0)], initial_pan_deg=pan, initial_tilt_deg=tilt)
+        f = world.initialize(spec)
+        decoy = next(o for o in f.objects if o.cls == "decoy")
+        d = det.detect(f.rgb).of_class(VEHICLE)
+        x0, y0, x1, y1 = decoy.box
+        over = [s for b, s in zip(d.boxes, d.scores) if min(b[2], x1) > max(b[0], x0) and min(b[3], y1) > max(b[1], y0)]
+        scores.append(max(over, default=0.0))
+    assert max(scores) < 0.5, scores
+
+
+@pytest.mark.skipif("yolov8n-onnx" not in SHIPPED, reason="YOLO weights not shipped")
+def test_yolo_vehicle_map50_on_held_out_scenes(world, tmp_path):
+    from detectors.dataset import DatasetConfig, render_dataset
+    from detectors.evaluate import evaluate, load_split
+
+    render_dataset(DatasetConfig(out=str(tmp_path / "ds"), train=1, val=80, seed=4242), world=world)
+    ev = evaluate(make_detector("yolov8n-onnx"), load_split(tmp_path / "ds", "val"))
+    assert ev["map50_vehicle"] >= 0.8, ev["map50_vehicle"]

@@ -1,0 +1,64 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from detectors.base import Detections, DetectorError, check_frame
+from detectors.registry import make_detector
+
+
+def test_importing_the_registry_loads_no_framework():
+    code = "import sys, detectors.registry; print(any(m in sys.modules for m in ('torch', 'ultralytics', 'onnxruntime')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_unknown_name_lists_known_names():
+    with pytest.raises(DetectorError) as e:
+        make_detector("yolov8")
+    assert "did you mean" in str(e.value) and "ssdlite" in str(e.value)
+
+
+def test_missing_weights(tmp_path):
+    with pytest.raises(DetectorError, match="not found"):
+        make_detector("yolov8n-onnx", weights=tmp_path / "nope.onnx")
+
+
+@pytest.mark.parametrize("name", ["yolov8n", "yolov8n-onnx", "ssdlite", "frcnn"])
+def test_corrupt_weights(tmp_path, name):
+    bad = tmp_path / "bad.bin"
+    bad.write_bytes(np.random.default_rng(0).bytes(4096))
+    with pytest.raises(DetectorError, match="could not load"):
+        make_detector(name, weights=bad)
+
+
+def test_empty_weights_file(tmp_path):
+    empty = tmp_path / "empty.onnx"
+    empty.write_bytes(b"")
+    with pytest.raises(DetectorError, match="too small"):
+        make_detector("yolov8n-onnx", weights=empty)
+
+
+@pytest.mark.parametrize(
+    "frame, msg",
+    [
+        (np.zeros((240, 320, 3), np.float32), "uint8"),
+        (np.zeros((240, 320), np.uint8), "shape"),
+        (np.zeros((240, 320, 4), np.uint8), "shape"),
+        ([[1, 2, 3]], "numpy array"),
+    ],
+)
+def test_bad_frames_are_rejected(frame, msg):
+    with pytest.raises(DetectorError, match=msg):
+        check_frame(frame)
+
+
+def test_detections_format():
+    d = Detections([[0, 0, 10, 10], [5, 5, 20, 30]], [0.3, 0.8], [0, 1])
+    assert d.class_names == ["vehicle", "decoy"]
+    assert d.best(0)[1] == pytest.approx(0.3)
+    assert d.best(1)[1] == pytest.approx(0.8)
+    assert Detections().best(0) is None
+    with pytest.raises(ValueError):
+        Detections([[0, 0, 1, 1]], [0.1, 0.2], [0, 0])

@@ -1,0 +1,52 @@
+"""The smoke suite end to end, and resume after a killed run."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from eval.runner import RunError, read_results, run_suite
+from eval.tables import build_tables
+
+
+def test_smoke_suite_end_to_end(tmp_path):
+    from harness.cli import main
+
+    out = tmp_path / "smoke"
+    main(["run", "smoke", "--out", str(out)])
+    res = read_results(out)
+    assert sorted(r["policy"] for r in res) == ["dqn", "servo", "static"]
+    assert all(r["steps"] >= 1 and 0 <= r["final_conf"] <= 1 for r in res)
+    assert (out / "tables" / "tables.md").is_file() and (out / "tables" / "smoke.md").is_file()
+    assert list((out / "episodes").glob("*.mcap")) and list((out / "episodes").glob("*.rrd"))
+    with pytest.raises(RunError, match="--resume"):
+        run_suite("smoke", out=out)
+
+
+def test_resume_after_kill_gives_the_same_tables(tmp_path):
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: [servo]\nbaselines: [static]\n"
+        "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
+        "episodes: {quick: 3, paper: 3}\nmax_steps: 25\nseed: 3\n"
+    )
+    full = tmp_path / "full"
+    run_suite(str(suite), out=full, log_episodes=False)
+    killed = tmp_path / "killed"
+    code = f"from eval.runner import run_suite; run_suite({str(suite)!r}, out={str(killed)!r}, log_episodes=False)"
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[2])
+    deadline = time.time() + 300
+    while time.time() < deadline and len(read_results(killed)) < 2:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    partial = len(read_results(killed))
+    assert 2 <= partial < 6
+    run_suite(str(suite), out=killed, resume=True, log_episodes=False)
+    a = [t.markdown() for t in build_tables(read_results(full))]
+    b = [t.markdown() for t in build_tables(read_results(killed))]
+    assert a == b and len(read_results(killed)) == 6

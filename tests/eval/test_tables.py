@@ -1,0 +1,64 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eval.tables import build_tables, stat, write_tables
+
+
+def _rec(suite, cell, policy, ep, **kw):
+    base = {"id": f"{suite}/{cell}/yolov8n-onnx/{policy}/{ep}", "suite": suite, "cell": cell, "detector": "yolov8n-onnx",
+            "policy": policy, "episode": ep, "seed": ep, "steps": 30, "success": True, "R_total": 290.0,
+            "first_conf": 0.5, "final_conf": 0.95, "conf_trace": [0.5, 0.95], "zoom_trace": [1, 2]}
+    base.update(kw)
+    return base
+
+
+@pytest.fixture
+def results():
+    rs = []
+    for ep, (first, final) in enumerate([(0.4, 0.96), (0.6, 0.98), (0.5, 0.94)]):
+        rs.append(_rec("confidence", "random", "dqn", ep, first_conf=first, final_conf=final))
+        rs.append(_rec("confidence", "random", "static", ep, first_conf=first, final_conf=first))
+    for ep, R in enumerate([291.0, 289.0]):
+        rs.append(_rec("distance", "far", "dqn", ep, R_total=R))
+        rs.append(_rec("distance", "far", "servo", ep, R_total=100.0, success=False))
+    rs.append(_rec("false-target", "cutout", "dqn", 0, judged_false=True, judged_false_step=12, mistaken_at_start=True, decoy_trace=[0.7, 0.1]))
+    rs.append(_rec("false-target", "block", "dqn", 0, judged_false=False, judged_false_step=None, mistaken_at_start=True, decoy_trace=[0.7, 0.8]))
+    for ep, ok in enumerate([True, True, False, True]):
+        rs.append(_rec("ablation", "near", "dqn", ep, success=ok))
+    return rs
+
+
+def test_stat_bootstrap_interval():
+    s = stat([1.0, 2.0, 3.0, 4.0])
+    assert s.mean == 2.5 and s.n == 4 and s.std == pytest.approx(np.std([1, 2, 3, 4], ddof=1))
+    assert 1.0 <= s.lo < 2.5 < s.hi <= 4.0
+    assert stat([]).n == 0 and stat([0.5]).lo == 0.5
+
+
+def test_table_cells_from_a_fixed_results_file(results):
+    tables = {t.key: t for t in build_tables(results)}
+    t1 = tables["table1"]
+    row = t1.rows[0]
+    assert row[0] == "yolov8n-onnx"
+    assert row[1].startswith("0.500 ± 0.100") and "(n=3)" in row[1]  # alone: first frames
+    assert row[2].startswith("0.960 ± 0.020")  # + dqn
+    assert row[-3] == "+92.0%" and row[-1] == "0.985 ± 0.019"  # gain, paper YOLOv8 reference
+    assert "Met." in t1.notes[-1]
+    t2 = tables["table2_distance"]
+    assert t2.rows[0][1].startswith("290.0 ± 1.4") and t2.rows[0][-1] == "291.056 ± 1.516"
+    t3 = tables["table3"]
+    assert t3.rows[0][1] == "No (0/1)" and t3.rows[1][1] == "Yes (1/1)"  # cells sorted: block, cutout
+    assert "Falls short" in t3.notes[-1] and "block" in t3.notes[-1]
+    t4 = tables["table4"]
+    assert t4.rows[0][1].startswith("75% ± 50%") and "Falls short" in t4.notes[0]
+
+
+def test_written_formats(results, tmp_path):
+    paths = write_tables(results, tmp_path)
+    names = {p.name for p in paths}
+    assert {"table1.md", "table1.csv", "table1.tex", "tables.md"} <= names
+    assert "\\begin{tabular}" in (tmp_path / "table1.tex").read_text()
+    assert (tmp_path / "table1.csv").read_text().splitlines()[0].startswith("detector,")

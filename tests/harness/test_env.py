@@ -1,0 +1,100 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import harness  # noqa: F401 - registers the envs
+from detectors.base import DetectorError
+from harness.env import PTZEnv, state_from_detections
+from detectors.base import Detections
+from scenes.spec import ScenarioSpec
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gym.make("PTZ-v0")
+    yield e
+    e.close()
+
+
+def test_checkers_pass(env):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped)
+
+
+def test_spaces_follow_the_paper(env):
+    assert env.action_space.n == 7
+    assert env.observation_space.shape == (3,)
+
+
+def test_same_seed_same_episode(env):
+    def roll(seed):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for a in [4, 4, 0, 1, 6, 2, 3, 5]:
+            obs, r, *_ = env.step(a)
+            out.append(np.append(obs, r))
+        return out
+
+    a, b = roll(5), roll(5)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    c = roll(6)
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c))
+
+
+def test_info_carries_every_step(env):
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(6)
+    for key in ("state", "confidence", "r_pos", "r_con", "reward_unclipped", "pan", "tilt", "zoom", "gt_box"):
+        assert key in info, key
+    assert info["state"].shape == (3,)
+
+
+def test_truncation_and_end_reason():
+    e = PTZEnv(reward={"max_steps": 3})
+    e.reset(seed=2, options={"scenario": ScenarioSpec(route="far", hour=23.0, initial_pan_deg=120.0)})
+    for i in range(3):
+        _, _, term, trunc, info = e.step(6)
+    assert trunc and not term and info["end_reason"] == "truncated"
+
+
+def test_success_ends_early_with_bonus():
+    e = PTZEnv()
+    spec = ScenarioSpec(route="near", hour=12.0, vehicle_type="suv", initial_zoom=3.0, aim_offset_frac=0.0)
+    obs, info = e.reset(seed=0, options={"scenario": spec})
+    assert info["confidence"] > 0.9
+    total = 0.0
+    for step in range(1, 40):
+        obs, r, term, trunc, info = e.step(6)
+        total += r
+        if term:
+            break
+    assert term and info["end_reason"] == "success" and step == 20
+    assert info["r_complete"] == pytest.approx(300 - 20)
+    assert info["total_reward"] == pytest.approx(total)
+
+
+def test_nothing_detected_state_is_zero():
+    state, conf, detected, box = state_from_detections(Detections(), 320, 240, 33.3)
+    assert not detected and conf == 0.0 and box is None and np.all(state == 0)
+    state, conf, detected, _ = state_from_detections(Detections([[160, 120, 224, 156]], [0.7], [0]), 320, 240, 1 / 0.03)
+    assert detected and conf == pytest.approx(0.7)
+    assert state[0] == pytest.approx(0.2) and state[1] == pytest.approx(0.15)
+    assert state[2] == pytest.approx(64 * 36 / (320 * 240) / 0.03)
+
+
+def test_extended_variant_is_opt_in():
+    e = gym.make("PTZExtended-v0")
+    obs, _ = e.reset(seed=0)
+    assert obs.shape == (12,) and e.observation_space.contains(obs)
+
+
+def test_unknown_detector_and_bad_action():
+    with pytest.raises(DetectorError, match="known"):
+        gym.make("PTZ-v0", detector="yolo9000")
+    e = PTZEnv()
+    e.reset(seed=0)
+    with pytest.raises(ValueError, match="Discrete"):
+        e.step(9)

@@ -1,0 +1,46 @@
+import json
+
+import pytest
+
+from harness.train import DQNConfig, load_config, train
+
+
+def _cfg(tmp_path, steps):
+    return load_config(None, [f"total_timesteps={steps}", "learning_starts=50", "batch_size=32", "checkpoint_every=100",
+                              "eval_every=0", f"out={tmp_path / 'run'}", "scenarios.routes=[near]"])
+
+
+def test_paper_defaults():
+    c = DQNConfig()
+    assert (c.learning_rate, c.buffer_size, c.batch_size, c.gamma, c.target_update_interval, c.exploration_eps, c.total_timesteps) == (
+        1e-3, 20_000, 256, 0.995, 100, 0.1, 158_720)
+
+
+def test_smoke_training_and_resume(tmp_path):
+    path = train(_cfg(tmp_path, 200), progress=False)
+    assert path.is_file() and (path.parent / "config.yaml").is_file()
+    assert json.loads((path.parent / "training.json").read_text())["num_timesteps"] == 200
+    train(_cfg(tmp_path, 300), resume=True, progress=False)
+    meta = json.loads((path.parent / "training.json").read_text())
+    assert meta["num_timesteps"] == 300 and meta["resumed_from"].endswith("dqn_200_steps.zip")
+
+
+def test_config_errors_name_the_key(tmp_path):
+    with pytest.raises(ValueError, match="'gama'.*did you mean 'gamma'"):
+        load_config(None, ["gama=0.9"])
+    with pytest.raises(ValueError, match="batch_size: expected an integer"):
+        load_config(None, ["batch_size=big"])
+    with pytest.raises(ValueError, match="gamma"):
+        load_config(None, ["gamma=2"])
+    bad = tmp_path / "c.yaml"
+    bad.write_text("- a list\n")
+    with pytest.raises(ValueError, match="mapping"):
+        load_config(bad)
+
+
+def test_corrupt_checkpoint_is_reported(tmp_path):
+    ckpt = tmp_path / "run" / "checkpoints"
+    ckpt.mkdir(parents=True)
+    (ckpt / "dqn_100_steps.zip").write_bytes(b"garbage" * 200)
+    with pytest.raises(ValueError, match="could not load checkpoint"):
+        train(_cfg(tmp_path, 200), resume=True, progress=False)
