@@ -188,6 +188,7 @@ def train(
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="YAML config (keys of harness.train.DQNConfig)"),
     overrides: Optional[List[str]] = typer.Argument(None, help="key=value overrides, e.g. total_timesteps=20000 reward.use_pos=false"),
     resume: bool = typer.Option(False, help="continue the run in `out` from its last checkpoint"),
+    ship: Optional[str] = typer.Option(None, help="also copy the policy into harness/shipped_policies/NAME/ with its card"),
 ) -> None:
     """Train a DQN policy (paper hyperparameters by default) with SB3."""
     from harness.train import load_config, train as run_training
@@ -198,6 +199,11 @@ def train(
     get_entry(cfg.detector)  # unknown detector: fail before starting workers
     path = run_training(cfg, resume=resume)
     Console().print(f"policy saved to {path}")
+    if ship:
+        from harness.train import ship_policy
+
+        dest = ship_policy(path.parent, ship, command="harness " + " ".join(sys.argv[1:]))
+        Console().print(f"shipped to {dest}")
 
 
 @app.command()
@@ -264,7 +270,7 @@ def tables(
 
 
 #: Modules that add their own commands: each defines ``register(app: typer.Typer)``.
-_COMMAND_MODULES: tuple[str, ...] = ("harness.logging.commands",)
+_COMMAND_MODULES: tuple[str, ...] = ("harness.logging.commands", "harness.remote.commands")
 
 
 def _register_command_modules() -> None:

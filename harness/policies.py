@@ -23,7 +23,7 @@ from scenes.camera import PTZCommand
 
 __all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
-POLICIES_DIR = Path(__file__).resolve().parent / "policies"
+POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
 
 class PolicyError(ValueError):
@@ -123,7 +123,7 @@ class DQNPolicy:
         return int(action)
 
 
-#: name -> shipped DQN policies (folders under harness/policies/)
+#: name -> shipped DQN policies (folders under harness/shipped_policies/)
 _SHIPPED = {"dqn": "dqn", "dqn-no-rthres": "dqn_no_rthres", "dqn-no-rpos": "dqn_no_rpos", "dqn-no-rcon": "dqn_no_rcon"}
 POLICY_NAMES = ("static", "random", "servo", *_SHIPPED)
 

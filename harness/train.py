@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["DQNConfig", "load_config", "train", "latest_checkpoint"]
+__all__ = ["DQNConfig", "load_config", "train", "latest_checkpoint", "ship_policy"]
 
 
 @dataclass
@@ -216,3 +216,22 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
          "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None}, indent=2))
     env.close()
     return final
+
+
+def ship_policy(run_dir: Path, name: str, command: str) -> Path:
+    """Copy a finished run's policy, config and training record into ``harness/shipped_policies/NAME``."""
+    import shutil
+
+    from .policies import POLICIES_DIR
+
+    dest = POLICIES_DIR / name
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in ("policy.zip", "config.yaml", "training.json"):
+        shutil.copy2(run_dir / f, dest / f)
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    record = json.loads((run_dir / "training.json").read_text())
+    card = {"name": name, "command": command, "seed": cfg["seed"], "total_timesteps": cfg["total_timesteps"],
+            "num_timesteps": record["num_timesteps"], "detector": cfg["detector"], "reward": cfg["reward"],
+            "scenarios": cfg["scenarios"], "training": record}
+    (dest / "card.json").write_text(json.dumps(card, indent=2))
+    return dest

@@ -57,17 +57,20 @@ def lighting_for(hour: float, weather: WeatherSpec) -> Lighting:
     clouds = weather.cloudiness / 100.0
     # day factor: 0 below -6 deg (civil dusk), 1 above 10 deg
     day = float(np.clip((alt + 6.0) / 16.0, 0.0, 1.0))
-    warm = float(np.clip(1.0 - alt / 25.0, 0.0, 1.0)) * day  # low sun is orange
+    warm = float(np.clip(1.0 - alt / 30.0, 0.0, 1.0)) * day  # low sun is orange
     sun_rgb = _lerp([1.0, 0.97, 0.9], [1.0, 0.55, 0.25], warm)
     sun_strength = 3.2 * max(math.sin(a), 0.0) ** 0.5 * (1.0 - 0.8 * clouds)
-    ambient = _lerp([0.07, 0.075, 0.11], _lerp([0.45, 0.48, 0.55], [0.55, 0.55, 0.57], clouds), day)
+    # ambient and sky brighten slowly after sunrise, so dawn and dusk read as such
+    soft_day = float(np.clip((alt + 6.0) / 36.0, 0.0, 1.0))
+    ambient = _lerp([0.07, 0.075, 0.11], _lerp([0.45, 0.48, 0.55], [0.55, 0.55, 0.57], clouds), soft_day)
+    ambient = _lerp(ambient, ambient * np.array([1.1, 0.85, 0.7]), warm * (1 - clouds))
     zenith_day = _lerp([0.18, 0.38, 0.78], [0.55, 0.57, 0.6], clouds)
     horizon_day = _lerp([0.65, 0.78, 0.92], [0.7, 0.71, 0.72], clouds)
     horizon_dusk = _lerp([0.95, 0.55, 0.3], [0.5, 0.45, 0.45], clouds)
     zenith_night = np.array([0.01, 0.015, 0.04])
     horizon_night = np.array([0.04, 0.045, 0.08])
     horizon = _lerp(_lerp(horizon_night, horizon_dusk, min(day * 2, 1.0)), horizon_day, max(day * 2 - 1, 0.0))
-    zenith = _lerp(zenith_night, zenith_day, day)
+    zenith = _lerp(zenith_night, zenith_day, soft_day)
     fog = _lerp([0.05, 0.055, 0.07], [0.72, 0.74, 0.76], day)
     return Lighting(
         sun_dir=-towards_sun,

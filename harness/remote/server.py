@@ -233,6 +233,12 @@ class PTZServer:
             self._detector = make_detector(self.config.detector)
         return self._detector
 
+    @detector.setter
+    def detector(self, det) -> None:
+        if self.session is not None:
+            raise RuntimeError("cannot change the detector while a session is open")
+        self._detector = det
+
     @property
     def world(self):
         if self._world is None:
