@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,15 @@ def ultralytics_offline() -> None:
     root = Path(__file__).resolve().parent.parent
     os.environ.setdefault("YOLO_OFFLINE", "1")
     os.environ.setdefault("YOLO_CONFIG_DIR", str(root / ".cache" / "ultralytics"))
-    Path(os.environ["YOLO_CONFIG_DIR"]).mkdir(parents=True, exist_ok=True)
+    cfg_dir = Path(os.environ["YOLO_CONFIG_DIR"])
+    cfg_dir.mkdir(parents=True, exist_ok=True)
+    # ultralytics fetches Arial.ttf for plot labels unless it finds one here: give it a local font
+    import matplotlib
+
+    dejavu = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"
+    for name in ("Arial.ttf", "Arial.Unicode.ttf"):
+        if not (cfg_dir / name).exists() and dejavu.is_file():
+            shutil.copyfile(dejavu, cfg_dir / name)
 
 
 def check_weights(path: Path | str | None) -> Path:

@@ -125,7 +125,8 @@ class PTZEnv(gym.Env):
     ``detector`` (registry name or a :class:`Detector`), ``reward``
     (:class:`RewardConfig`), ``camera`` (:class:`CameraSpec`),
     ``scenarios`` (:class:`ScenarioDistribution`), ``render_mode``
-    (``"rgb_array"``).
+    (``"rgb_array"``), ``detector_kwargs`` (e.g. ``{"threads": 1}`` for an
+    ONNX detector in one of several worker processes).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -138,11 +139,12 @@ class PTZEnv(gym.Env):
         scenarios: ScenarioDistribution | dict | None = None,
         render_mode: Optional[str] = None,
         world: Any = None,
+        detector_kwargs: Optional[dict] = None,
     ):
         if isinstance(detector, str):
             from detectors.registry import make_detector
 
-            detector = make_detector(detector)
+            detector = make_detector(detector, **(detector_kwargs or {}))
         self.detector = detector
         self.reward_cfg = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
         self.camera = camera if isinstance(camera, CameraSpec) else CameraSpec(**(camera or {}))

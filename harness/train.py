@@ -47,6 +47,8 @@ class DQNConfig:
     """parallel envs in worker processes (each keeps its own SAPIEN scene)"""
     detector: str = "yolov8n-onnx"
     """detector in the loop (the paper trains once and swaps detectors at evaluation)"""
+    detector_kwargs: dict[str, Any] = field(default_factory=dict)
+    """extra detector arguments, e.g. {threads: 1} when several trainings share the CPU"""
     env_id: str = "PTZ-v0"
     reward: dict[str, Any] = field(default_factory=dict)
     """RewardConfig overrides, e.g. {use_pos: false} for an ablation"""
@@ -128,7 +130,8 @@ def _make_env_fn(cfg: DQNConfig, rank: int):
 
         import harness  # noqa: F401 - registers the envs in the worker
 
-        env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios)
+        env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios,
+                       detector_kwargs=cfg.detector_kwargs)
         env = Monitor(env, info_keywords=("end_reason",))
         env.reset(seed=cfg.seed + rank)
         return env

@@ -183,12 +183,12 @@ class RerunEpisodeWriter:
         colours = [_CLASS_COLOURS.get(n, _OTHER_COLOUR) for n in rec.det_class_names]
         r.log(E["detections"], rr.Boxes2D(array=rec.det_boxes, array_format=rr.Box2DFormat.XYXY, labels=rec.labels,
                                           colors=colours, show_labels=True))
-        if rec.gt_box is not None:
-            r.log(E["ground_truth"], rr.Boxes2D(array=rec.gt_box[None], array_format=rr.Box2DFormat.XYXY,
-                                                labels=[f"ground truth {rec.gt_visible:.0%} visible"], colors=[_GT_COLOUR],
-                                                show_labels=True))
-        else:
-            r.log(E["ground_truth"], rr.Boxes2D(array=np.zeros((0, 4), np.float32), array_format=rr.Box2DFormat.XYXY))
+        # The same components with or without a box, so the rows share one chunk layout.
+        has_gt = rec.gt_box is not None
+        r.log(E["ground_truth"], rr.Boxes2D(array=rec.gt_box[None] if has_gt else np.zeros((0, 4), np.float32),
+                                            array_format=rr.Box2DFormat.XYXY,
+                                            labels=[f"ground truth {rec.gt_visible:.0%} visible"] if has_gt else [],
+                                            colors=[_GT_COLOUR] if has_gt else [], show_labels=True))
 
         scalars = {"confidence": rec.confidence, "s_x": rec.state[0], "s_y": rec.state[1], "s_a": rec.state[2],
                    "pan": rec.pan_deg, "tilt": rec.tilt_deg, "zoom": rec.zoom, "total_reward": rec.total_reward,
@@ -254,6 +254,15 @@ class RerunEpisodeWriter:
         self.rec.flush()
         self.rec.disconnect()  # finalises the file sink: footer and manifest
         self.closed = True
+        # Without this, each finished recording keeps its batcher and stream threads (two per episode, and
+        # their memory) until the process ends: dropping the last reference makes it orphaned, and the
+        # SDK's cleanup call then joins them.
+        self.rec = None
+        import rerun_bindings
+
+        cleanup = getattr(rerun_bindings, "flush_and_cleanup_orphaned_recordings", None)
+        if cleanup is not None:
+            cleanup()
 
 
 # --- reading -------------------------------------------------------------------------
