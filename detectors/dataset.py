@@ -48,6 +48,8 @@ class DatasetConfig:
     """chance that the camera looks at the decoy instead of the vehicle"""
     min_box_px: float = 3.0
     """objects whose box is shorter than this are not labelled"""
+    background_prob: float = 0.15
+    """chance that the camera looks away from every target (sky, buildings, empty road): hard negatives"""
 
 
 def labels_of(
@@ -69,6 +71,9 @@ def labels_of(
 def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
     zoom = float(math.exp(rng.uniform(0.0, math.log(cfg.zoom_max))))
     spec = random_scenario(rng, decoy_prob=cfg.decoy_prob, camera=cam, initial_zoom=zoom, aim_offset_frac=0.8)
+    if rng.random() < cfg.background_prob:
+        away = rng.choice([-1, 1]) * rng.uniform(1.2, 4.0) * cam.base_hfov_deg / zoom
+        return spec.model_copy(update={"initial_pan_deg": away + rng.uniform(-30, 30), "initial_tilt_deg": float(rng.uniform(-25, 12))})
     if spec.decoys and rng.random() < cfg.aim_at_decoy_prob:
         d = spec.decoys[0]
         pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])

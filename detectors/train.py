@@ -45,6 +45,8 @@ class TrainConfig:
     """copy the final weights into detectors/weights/ and write their card"""
     resume: bool = False
     """continue from the last checkpoint in `out`"""
+    init: str = ""
+    """start from these weights (fine-tuning) instead of from scratch; YOLO only"""
 
 
 def _dataset_size(data: Path) -> dict:
@@ -80,8 +82,13 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     ev = evaluate(det, samples)
     curve = confidence_by_height(ev["matches"])
     plot = plot_confidence_curves({cfg.name: curve}, run_dir / "confidence_vs_height.png")
+    parent = None
+    if cfg.init:
+        parent_card = Path(cfg.init).with_suffix(".json")
+        parent = json.loads(parent_card.read_text()) if parent_card.is_file() else {"weights": cfg.init}
     card = {
         "name": cfg.name,
+        "fine_tuned_from": parent,
         "command": command or " ".join(sys.argv),
         "config": asdict(cfg),
         "dataset": _dataset_size(data),

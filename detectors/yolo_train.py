@@ -27,7 +27,8 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
         model = YOLO(str(last))
         model.train(resume=True)
     else:
-        model = YOLO("yolov8n.yaml")  # architecture only: trained from scratch
+        # architecture only (trained from scratch), or our own earlier weights when fine-tuning
+        model = YOLO(cfg.init) if cfg.init else YOLO("yolov8n.yaml")
         model.train(
             data=str((data / "data.yaml").resolve()),
             epochs=cfg.epochs,

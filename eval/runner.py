@@ -156,6 +156,11 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
         bar.update(1)
         bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}")
     bar.close()
-    timing = {"seconds": round(time.time() - t0, 1), "episodes_run": len(todo), "episodes_total": len(jobs)}
+    timing = {"seconds": round(time.time() - t0, 1), "episodes_run": len(todo), "episodes_total": len(jobs),
+              "workers": workers, "executor": executor}
     (run_dir / "timing.json").write_text(json.dumps(timing, indent=2))
+    from harness.manifest import write_manifest
+
+    write_manifest(run_dir, config={**meta, "suites": [m.model_dump() for m in members]},
+                   seeds=sorted({j.seed for j in jobs}), timings=timing)
     return run_dir

@@ -15,6 +15,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from harness.errors import UserError
+
 __all__ = ["app", "main", "UserError"]
 
 console = Console(stderr=True)
@@ -23,10 +25,6 @@ scenes_app = typer.Typer(no_args_is_help=True, help="The simulated world: previe
 detectors_app = typer.Typer(no_args_is_help=True, help="Detector registry: data set, training, export, benchmark.")
 app.add_typer(scenes_app, name="scenes")
 app.add_typer(detectors_app, name="detectors")
-
-
-class UserError(Exception):
-    """An error the user can fix; printed as one line."""
 
 
 def _print_figures(title: str, rows: list[tuple[str, float]], unit: str = "ms") -> None:
@@ -100,11 +98,13 @@ def detectors_dataset(
     val: int = typer.Option(300, min=1, help="validation images"),
     seed: int = typer.Option(0, min=0, help="seed of every scenario"),
     width: int = typer.Option(320), height: int = typer.Option(240),
+    background: float = typer.Option(0.15, min=0.0, max=1.0, help="share of views that look away from every target"),
 ) -> None:
     """Render a labelled data set (YOLO txt + COCO json) from the simulated world."""
     from detectors.dataset import DatasetConfig, render_dataset
 
-    path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height))
+    path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height,
+                                        background_prob=background))
     Console().print(f"wrote {path}")
 
 
@@ -171,12 +171,13 @@ def detectors_train(
     out: Path = typer.Option(Path("runs/detectors"), help="checkpoints and logs"),
     install: bool = typer.Option(True, help="copy the weights and card into detectors/weights/"),
     resume: bool = typer.Option(False, help="continue from the last checkpoint"),
+    init: Optional[Path] = typer.Option(None, help="fine-tune from these weights (YOLO) instead of from scratch"),
 ) -> None:
     """Train a detector with progress and checkpoints; validate (mAP@0.5), plot, export ONNX, ship."""
     from detectors.train import TrainConfig, train_detector
 
     cfg = TrainConfig(name=name, data=str(data), epochs=epochs, batch=batch, imgsz=imgsz, lr=lr, seed=seed,
-                      out=str(out), install=install, resume=resume)
+                      out=str(out), install=install, resume=resume, init=str(init) if init else "")
     card = train_detector(cfg, command="harness " + " ".join(sys.argv[1:]))
     Console().print(f"{name}: val mAP@0.5 vehicle {card['val_map50_vehicle']:.3f}, decoy {card['val_map50_decoy']:.3f}; "
                     f"trained in {card['train_seconds'] / 60:.1f} min")

@@ -24,8 +24,9 @@ def synthetic_steps(steps: int, width: int = 320, height: int = 240, seed: int =
     """Yield ``(step, frame_rgb, detections, info, action, reward)`` for step 0 (reset) to ``steps``.
 
     Every third step has no detection (empty boxes, zero confidence) and
-    every fifth has no ground truth, so loggers must handle both; odd steps
-    have a second, decoy detection.
+    every fifth has no ground truth for the target, so loggers must handle
+    both; odd steps have a decoy in view (in ``gt_objects``) that is also
+    detected, except on the steps without detections.
 
     :param steps: actions after the reset frame.
     :param width: frame width.
@@ -86,6 +87,9 @@ def synthetic_steps(steps: int, width: int = 320, height: int = 240, seed: int =
             "box": None if best is None else np.asarray(best[0], np.float32),
             "pan": pan, "tilt": tilt, "zoom": zoom, "time_s": 0.0 if step == 0 else step * 2.0 / zoom,
             "gt_box": None if step % 5 == 4 else gt, "gt_visible": 0.0 if step % 5 == 4 else 0.8,
+            "gt_objects": ([] if step % 5 == 4 else [{"name": "target", "cls": "vehicle", "box": gt.tolist(), "is_target": True}])
+                          + ([{"name": "decoy0", "cls": "decoy", "box": [10.0, 150.0, 40.0, 170.0], "is_target": False}]
+                             if step % 2 else []),
             "camera_xyz": np.array([0.0, 0.0, 8.0]), "target_xyz": np.array([80.0, 40 * np.sin(step / 7) / 4, 0.0]),
         }
         reward: Optional[float] = None
@@ -113,7 +117,8 @@ def logging_overhead(steps: int = 200, width: int = 320, height: int = 240, out_
     :param height: frame height.
     :param out_dir: where the files go (default: a temporary folder, removed).
     :param verbose: print the figures.
-    :returns: ms per step by case (``both``, ``mcap``, ``rrd``, ``jpeg``) and ``close_ms`` of the two-format episode.
+    :returns: wall ms per step by case (``both``, ``mcap``, ``rrd``, ``jpeg``), ``both_cpu`` (CPU ms per step of
+        the two-format case, background threads included) and ``close_ms`` (closing that episode).
     """
     from .episode import EpisodeLogger
     from .record import encode_jpeg
@@ -126,14 +131,18 @@ def logging_overhead(steps: int = 200, width: int = 320, height: int = 240, out_
         EpisodeLogger(root, "bench", "warmup").close()
         for case, formats in (("both", ("mcap", "rrd")), ("mcap", ("mcap",)), ("rrd", ("rrd",))):
             log = EpisodeLogger(root, "bench", f"bench-{case}", formats=formats)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             for step, frame, dets, info, action, reward in data:
                 log.log_step(step, frame, dets, info, action, reward)
             figures[case] = 1e3 * (time.perf_counter() - t) / len(data)
+            cpu = time.process_time()
             t = time.perf_counter()
             log.close({"steps": len(data) - 1})
             if case == "both":
                 figures["close_ms"] = 1e3 * (time.perf_counter() - t)
+                # CPU time of the whole process (the SDK's writer threads included) up to the close: the
+                # figure to trust on a busy machine, where wall time also counts other processes' turns.
+                figures["both_cpu"] = 1e3 * (cpu - c) / len(data)
         t = time.perf_counter()
         for _, frame, *_ in data:
             encode_jpeg(frame)

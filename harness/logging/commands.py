@@ -16,12 +16,12 @@ from typing import Optional
 
 import typer
 
-__all__ = ["register", "find_recordings", "view_command"]
+__all__ = ["register", "find_recordings", "find_blueprint", "view_command"]
 
 
 def _user_error(message: str) -> Exception:
     # Imported here: harness.cli imports this module while it is being set up.
-    from harness.cli import UserError
+    from harness.errors import UserError
 
     return UserError(message)
 
@@ -52,6 +52,20 @@ def find_recordings(path: Path) -> list[Path]:
     return files
 
 
+def find_blueprint(path: Path) -> Optional[Path]:
+    """The layout file (``ptz-harness.rbl``) for a recording or run folder, if the logger wrote one.
+
+    :param path: the ``.rrd`` file or folder given to ``harness view``.
+    """
+    from .rerun_log import BLUEPRINT_NAME
+
+    path = Path(path)
+    if path.is_file():
+        candidate = path.parent / BLUEPRINT_NAME
+        return candidate if candidate.is_file() else None
+    return next(iter(sorted(path.rglob(BLUEPRINT_NAME))), None)
+
+
 def _rerun_executable() -> list[str]:
     """The ``rerun`` CLI of this environment: the script beside this Python, else ``python -m rerun_cli``."""
     beside = Path(sys.executable).parent / "rerun"
@@ -63,10 +77,12 @@ def _rerun_executable() -> list[str]:
     return [sys.executable, "-m", "rerun_cli"]
 
 
-def view_command(files: list[Path], web: bool = False, web_port: int = 9090, grpc_port: Optional[int] = None) -> list[str]:
+def view_command(files: list[Path], web: bool = False, web_port: int = 9090, grpc_port: Optional[int] = None,
+                 blueprint: Optional[Path] = None) -> list[str]:
     """The command line that opens ``files`` in the Rerun viewer.
 
     :param files: ``.rrd`` files.
+    :param blueprint: a ``.rbl`` layout to open with them (one: every episode shares the application id).
     :param web: serve the web viewer instead of opening a window; bound to 127.0.0.1 only.
     :param web_port: the web viewer's HTTP port.
     :param grpc_port: the gRPC port the viewer serves the data on (default: Rerun's).
@@ -77,7 +93,7 @@ def view_command(files: list[Path], web: bool = False, web_port: int = 9090, grp
         cmd += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(int(web_port))]
     if grpc_port is not None:
         cmd += ["--port", str(int(grpc_port))]
-    return cmd + [str(f) for f in files]
+    return cmd + [str(f) for f in files] + ([str(blueprint)] if blueprint is not None else [])
 
 
 def register(app: typer.Typer) -> None:
@@ -93,14 +109,29 @@ def register(app: typer.Typer) -> None:
         web_port: int = typer.Option(9090, min=0, max=65535, help="web viewer HTTP port (with --web; 0 picks one)"),
         port: Optional[int] = typer.Option(None, min=1, max=65535, help="gRPC port the viewer serves data on"),
         print_only: bool = typer.Option(False, "--print", help="print the rerun command instead of running it"),
+        screenshot: Optional[Path] = typer.Option(None, help="save a PNG of the (first) episode from a headless viewer instead"),
+        step: Optional[int] = typer.Option(None, min=0, help="with --screenshot: the step to show (default: the last)"),
     ) -> None:
         """Open an episode (.rrd) or a whole run folder in the Rerun viewer; --web serves it on 127.0.0.1 only."""
         from rich.console import Console
 
         files = find_recordings(path)
         partial = [f for f in files if f.name.endswith(".partial.rrd")]
-        cmd = view_command(files, web=web, web_port=web_port, grpc_port=port)
+        blueprint = find_blueprint(path)
+        cmd = view_command(files, web=web, web_port=web_port, grpc_port=port, blueprint=blueprint)
         err = Console(stderr=True)
+        if screenshot is not None:
+            from .screenshot import screenshot_episode
+
+            try:
+                problems = screenshot_episode(files, screenshot, step=step, blueprint=blueprint)
+            except (TimeoutError, OSError, RuntimeError, ConnectionError) as e:
+                raise _user_error(f"no screenshot: the headless Rerun viewer failed ({e}); it needs a Vulkan device "
+                                  "(Mesa's lavapipe works)") from e
+            for p in problems:
+                err.print(f"[yellow]viewer:[/] {p}")
+            Console().print(f"wrote {screenshot}")
+            return
         if print_only:
             Console().print(" ".join(cmd), soft_wrap=True, highlight=False)
             return
@@ -135,8 +166,9 @@ def register(app: typer.Typer) -> None:
         table = Table(title=f"episode logging, {width}x{height}, {steps} steps (target: <= 3 ms/step, 10% of an env step)")
         table.add_column("case")
         table.add_column("ms", justify="right")
-        names = {"both": "MCAP + Rerun, per step", "mcap": "MCAP only, per step", "rrd": "Rerun only, per step",
-                 "jpeg": "JPEG encoding alone, per step", "close_ms": "closing an episode (both)"}
+        names = {"both": "MCAP + Rerun, per step", "both_cpu": "MCAP + Rerun, CPU time per step (all threads)",
+                 "mcap": "MCAP only, per step", "rrd": "Rerun only, per step", "jpeg": "JPEG encoding alone, per step",
+                 "close_ms": "closing an episode (both)"}
         for key, value in figures.items():
             table.add_row(names.get(key, key), f"{value:.2f}")
         Console().print(table)

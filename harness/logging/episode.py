@@ -1,6 +1,7 @@
 """One episode to MCAP and/or Rerun: :class:`EpisodeLogger`.
 
-Files: ``<out_dir>/<episode_id>.mcap`` and ``<out_dir>/<episode_id>.rrd``.
+Files: ``<out_dir>/<episode_id>.mcap`` and ``<out_dir>/<episode_id>.rrd``
+(plus ``<out_dir>/ptz-harness.rbl``, the Rerun layout, shared by the folder).
 While the episode runs they are named ``<episode_id>.partial.mcap`` and
 ``<episode_id>.partial.rrd`` and renamed when :meth:`EpisodeLogger.close`
 finishes them. Why this scheme: a run that is killed mid-episode leaves a
@@ -19,7 +20,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
-from .record import ACTION_NAMES, make_record
+from .record import ACTION_NAMES, make_record, warm_up
 
 __all__ = ["EpisodeLogger", "LogConfig", "FORMATS", "parse_formats", "episode_paths"]
 
@@ -117,7 +118,8 @@ class EpisodeLogger:
     :param episode_id: the episode's id; also the file stem (no path separators).
     :param formats: ``("mcap", "rrd")``, either one, or ``()`` for nothing (every call is then a no-op).
     :param config: the run's resolved config (JSON-like), written as metadata.
-    :param scenario_json: the scenario as JSON (``ScenarioSpec.model_dump_json()``), written as metadata.
+    :param scenario_json: the scenario as JSON (``ScenarioSpec.model_dump_json()``; a dict or the spec itself also do),
+        written as metadata.
     :param flush_every: steps between flushes of both files (a killed run loses at most this many steps).
     :param jpeg_quality: JPEG quality of the logged frames.
     :param mcap_chunk_size: the largest MCAP chunk in bytes.
@@ -134,7 +136,7 @@ class EpisodeLogger:
         episode_id: str,
         formats: Sequence[str] | str = FORMATS,
         config: Optional[Mapping[str, Any]] = None,
-        scenario_json: Optional[str] = None,
+        scenario_json: Optional[str | Mapping[str, Any]] = None,
         flush_every: int = 5,
         jpeg_quality: int = 85,
         mcap_chunk_size: int = 64 * 1024,
@@ -157,9 +159,11 @@ class EpisodeLogger:
         self.steps = 0
         self.log_seconds = 0.0
         """wall time spent in :meth:`log_step`, for the overhead figure"""
-        self._t0 = time.perf_counter()
         self.config = None if config is None else _jsonable(dict(config))
-        self.scenario = None if scenario_json is None else json.loads(scenario_json)
+        if scenario_json is None or isinstance(scenario_json, str):
+            self.scenario = None if scenario_json is None else json.loads(scenario_json)
+        else:  # a ScenarioSpec or a dict: accepted too
+            self.scenario = _jsonable(scenario_json)
         if base_hfov_deg is None:
             base_hfov_deg = float(((self.scenario or {}).get("camera") or {}).get("base_hfov_deg", 60.0))
         self.partial_paths = {f: p for f, p in episode_paths(self.out_dir, episode_id, partial=True).items() if f in self.formats}
@@ -167,6 +171,7 @@ class EpisodeLogger:
         self._mcap = self._rrd = None
         if not self.formats:
             return
+        warm_up()  # the JPEG encoder's import belongs to the set-up, not to the first step's time
         self.out_dir.mkdir(parents=True, exist_ok=True)
         episode_meta = {"run_id": self.run_id, "episode_id": episode_id, "formats": list(self.formats),
                         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -183,8 +188,9 @@ class EpisodeLogger:
                 self._mcap = McapEpisodeWriter(self.partial_paths["mcap"], metadata=meta, base_hfov_deg=base_hfov_deg,
                                                chunk_size=mcap_chunk_size, compression=mcap_compression, flush_every=flush_every)
             if "rrd" in self.formats:
-                from .rerun_log import RerunEpisodeWriter
+                from .rerun_log import RerunEpisodeWriter, write_blueprint
 
+                write_blueprint(self.out_dir)
                 self._rrd = RerunEpisodeWriter(self.partial_paths["rrd"], self.run_id, episode_id, config=self.config,
                                                scenario=self.scenario, base_hfov_deg=base_hfov_deg, flush_every=flush_every,
                                                flush_tick_s=rrd_flush_tick_s)
@@ -252,7 +258,7 @@ class EpisodeLogger:
         if self._mcap is not None:
             self._mcap.flush()
         if self._rrd is not None:
-            self._rrd.flush()
+            self._rrd.flush(wait=True)
 
     def close(self, summary: Optional[Mapping[str, Any]] = None) -> dict[str, Path]:
         """Finish the files and give them their final names.

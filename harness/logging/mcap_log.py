@@ -7,7 +7,7 @@ Topics (one message each per step unless noted):
 | ``/camera/image`` | ``foxglove.CompressedImage`` | the frame, JPEG, ``frame_id`` ``camera_optical`` |
 | ``/camera/calibration`` | ``foxglove.CameraCalibration`` | pinhole K/P at the current zoom |
 | ``/camera/detections`` | ``foxglove.ImageAnnotations`` | every detection: a LINE_LOOP box and a "class 0.87" text |
-| ``/camera/ground_truth`` | ``foxglove.ImageAnnotations`` | the target's ground-truth box, if in view |
+| ``/camera/ground_truth`` | ``foxglove.ImageAnnotations`` | ground-truth boxes: the target (white), other objects such as decoys (grey) |
 | ``/tf`` | ``foxglove.FrameTransform`` | ``world -> camera`` (PTZ pose) and ``camera -> camera_optical`` (two per step) |
 | ``/world/scene`` | ``foxglove.SceneUpdate`` | the target as a sphere and the camera's line of sight |
 | ``/agent/step`` | ``ptz_harness.Step`` | state, action, reward terms, confidence, pan/tilt/zoom: plot ``/agent/step.confidence`` |
@@ -66,6 +66,7 @@ TOPICS: dict[str, str] = {
 _CLASS_COLOURS = {"vehicle": (0.10, 0.90, 0.20, 1.0), "decoy": (1.0, 0.55, 0.0, 1.0)}
 _OTHER_COLOUR = (0.2, 0.6, 1.0, 1.0)
 _GT_COLOUR = (1.0, 1.0, 1.0, 1.0)
+_GT_OTHER_COLOUR = (0.63, 0.63, 0.63, 1.0)
 
 # The fields of ``ptz_harness.Step``, in field-number order. Scalars only, so every one of them is a
 # plottable series in Foxglove; the type is built at run time so no generated ``_pb2`` module is needed.
@@ -177,7 +178,7 @@ class McapEpisodeWriter:
         self.base_hfov_deg = float(base_hfov_deg)
         self.flush_every = int(flush_every)
         self._file = open(self.path, "wb")
-        # Data-section CRCs let a strict streaming reader check a file end to end, the partial one of a killed run too.
+        # The data-section CRC lets a strict streaming reader check a finished file end to end (each chunk has its own).
         self._writer = Writer(self._file, chunk_size=int(chunk_size), compression=comp[compression], enable_data_crcs=True)
         from mcap_protobuf import __version__ as mp_version
 
@@ -193,7 +194,7 @@ class McapEpisodeWriter:
             self._writer.add_metadata(name, _metadata_record(value))
         for topic in TOPICS:
             self._channel(topic)
-        self.flush()  # header, schemas, channels and metadata are on disk before the first step
+        self.flush()  # header and metadata are on disk now; schemas and channels travel in the first chunk
 
     def _load_types(self) -> None:
         from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
@@ -201,16 +202,17 @@ class McapEpisodeWriter:
         from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
         from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
         from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
+        from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
         from foxglove_schemas_protobuf.Log_pb2 import Log
-        from foxglove_schemas_protobuf.Point2_pb2 import Point2
-        from foxglove_schemas_protobuf.Point3_pb2 import Point3
         from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
+        from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
         from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+        from google.protobuf.timestamp_pb2 import Timestamp
 
         self._T = dict(
             CameraCalibration=CameraCalibration, Color=Color, CompressedImage=CompressedImage, FrameTransform=FrameTransform,
-            ImageAnnotations=ImageAnnotations, Log=Log, Point2=Point2, Point3=Point3, PointsAnnotation=PointsAnnotation,
-            SceneUpdate=SceneUpdate, Step=step_message_class(),
+            ImageAnnotations=ImageAnnotations, LinePrimitive=LinePrimitive, Log=Log, PointsAnnotation=PointsAnnotation,
+            SceneEntityDeletion=SceneEntityDeletion, SceneUpdate=SceneUpdate, Timestamp=Timestamp, Step=step_message_class(),
         )
         self._classes = {
             "/camera/image": CompressedImage, "/camera/calibration": CameraCalibration,
@@ -261,9 +263,7 @@ class McapEpisodeWriter:
         T = self._T
         t_ns = max(int(round(rec.time_s * 1e9)), self._last_ns + 1)
         self._last_ns = t_ns
-        from google.protobuf.timestamp_pb2 import Timestamp
-
-        stamp = Timestamp(seconds=t_ns // 1_000_000_000, nanos=t_ns % 1_000_000_000)
+        stamp = T["Timestamp"](seconds=t_ns // 1_000_000_000, nanos=t_ns % 1_000_000_000)
 
         if rec.jpeg is not None:
             self._write("/camera/image", T["CompressedImage"](timestamp=stamp, frame_id="camera_optical", data=rec.jpeg,
@@ -277,9 +277,9 @@ class McapEpisodeWriter:
 
         colours = [_CLASS_COLOURS.get(n, _OTHER_COLOUR) for n in rec.det_class_names]
         self._write("/camera/detections", self._annotations(stamp, rec.det_boxes, rec.labels, colours), t_ns)
-        gt = [rec.gt_box] if rec.gt_box is not None else []
-        self._write("/camera/ground_truth", self._annotations(stamp, gt, [f"ground truth {rec.gt_visible:.0%} visible"] * len(gt),
-                                                              [_GT_COLOUR] * len(gt)), t_ns)
+        gt_boxes, gt_labels, gt_target = rec.ground_truth()
+        self._write("/camera/ground_truth", self._annotations(stamp, gt_boxes, gt_labels,
+                                                              [_GT_COLOUR if t else _GT_OTHER_COLOUR for t in gt_target]), t_ns)
 
         qx, qy, qz, qw = camera_quaternion_xyzw(rec.pan_deg, rec.tilt_deg)
         cam = rec.camera_xyz
@@ -302,12 +302,15 @@ class McapEpisodeWriter:
             sph.pose.orientation.w = 1.0
             sph.size.x = sph.size.y = sph.size.z = 3.0
             sph.color.CopyFrom(self._colour((1.0, 0.2, 0.2, 0.8)))
-            line = ent.lines.add(type=0, thickness=0.1, scale_invariant=False)  # LINE_STRIP: camera -> target
+            line = ent.lines.add(type=T["LinePrimitive"].LINE_STRIP, thickness=0.1, scale_invariant=False)  # camera -> target
             line.pose.orientation.w = 1.0
             line.points.add(x=float(cam[0]), y=float(cam[1]), z=float(cam[2]))
             line.points.add(x=float(rec.target_xyz[0]), y=float(rec.target_xyz[1]), z=float(rec.target_xyz[2]))
             line.color.CopyFrom(self._colour((1.0, 1.0, 0.0, 0.8)))
             distance = float(math.dist(cam, rec.target_xyz))
+        else:
+            # Scene entities live until replaced or deleted: without this the last target would stay drawn.
+            scene.deletions.add(timestamp=stamp, type=T["SceneEntityDeletion"].MATCHING_ID, id="target")
         self._write("/world/scene", scene, t_ns)
 
         s = rec.state

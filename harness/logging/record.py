@@ -22,6 +22,7 @@ __all__ = [
     "camera_quaternion_xyzw",
     "OPTICAL_FROM_BODY_XYZW",
     "focal_length_px",
+    "warm_up",
 ]
 
 #: The env's action order (kept here so the loggers need not import the env, and with it SAPIEN-facing modules).
@@ -53,6 +54,7 @@ class StepRecord:
     det_class_names: list[str]
     gt_box: Optional[np.ndarray]  # (4,) xyxy pixels or None
     gt_visible: float
+    gt_others: list[tuple[str, np.ndarray]]  # (class, xyxy) of every other object in view: decoys, other vehicles
     state: np.ndarray  # (3,) s_x, s_y, s_a
     confidence: float
     detected: bool
@@ -76,6 +78,20 @@ class StepRecord:
     def labels(self) -> list[str]:
         """``"vehicle 0.87"`` per detection: class and confidence, for both viewers."""
         return [f"{n} {s:.2f}" for n, s in zip(self.det_class_names, self.det_scores)]
+
+    def ground_truth(self) -> tuple[np.ndarray, list[str], list[bool]]:
+        """Every ground-truth box in view: boxes (N, 4), labels, and which one is the target (listed first)."""
+        boxes, labels, is_target = [], [], []
+        if self.gt_box is not None:
+            boxes.append(self.gt_box)
+            labels.append(f"gt {self.gt_visible:.0%}")
+            is_target.append(True)
+        for cls, box in self.gt_others:
+            boxes.append(box)
+            labels.append(f"gt {cls}")
+            is_target.append(False)
+        arr = np.asarray(boxes, np.float32).reshape(-1, 4)
+        return arr, labels, is_target
 
 
 def encode_jpeg(frame_rgb: np.ndarray, quality: int = 85) -> bytes:
@@ -104,6 +120,14 @@ def encode_jpeg(frame_rgb: np.ndarray, quality: int = 85) -> bytes:
     if not ok:
         raise ValueError("JPEG encoding failed")
     return data.tobytes()
+
+
+def warm_up() -> None:
+    """Import the JPEG encoder now (OpenCV's import takes ~0.1 s)."""
+    try:
+        import cv2  # noqa: F401
+    except ImportError:  # pragma: no cover
+        from PIL import Image  # noqa: F401
 
 
 def camera_quaternion_xyzw(pan_deg: float, tilt_deg: float) -> tuple[float, float, float, float]:
@@ -141,6 +165,16 @@ def _vec(v: Any, n: int) -> Optional[np.ndarray]:
         return None
     a = np.asarray(v, np.float64).reshape(-1)
     return a[:n] if a.size >= n else None
+
+
+def _other_objects(objects: Any) -> list[tuple[str, np.ndarray]]:
+    """``(class, box)`` of the env's ``gt_objects`` that are not the target."""
+    out = []
+    for o in objects or ():
+        box = _vec(o.get("box"), 4) if isinstance(o, Mapping) else None
+        if box is not None and not o.get("is_target", False):
+            out.append((str(o.get("cls", "object")), box))
+    return out
 
 
 def make_record(
@@ -199,6 +233,7 @@ def make_record(
         det_class_names=names,
         gt_box=_vec(info.get("gt_box"), 4),
         gt_visible=_f(info, "gt_visible", 0.0),
+        gt_others=_other_objects(info.get("gt_objects")),
         state=np.zeros(3) if state is None else state,
         confidence=_f(info, "confidence", 0.0),
         detected=bool(info.get("detected", False)),

@@ -18,6 +18,7 @@ class BenchConfig:
     :param steps: env steps per case (episodes restart as needed).
     :param pings: ``PING`` round trips.
     :param detector: registry name of the detector (both envs).
+    :param weights: weights file overriding the detector's.
     :param address: a running server to measure; None starts one in this process on 127.0.0.1.
     :param secret: shared secret for ``address`` (an in-process server gets it too).
     :param max_datagram: datagram size the client asks for.
@@ -27,22 +28,25 @@ class BenchConfig:
     steps: int = 40
     pings: int = 200
     detector: str = "yolov8n-onnx"
+    weights: Optional[str] = None
     address: Optional[str] = None
     secret: Optional[str] = None
     max_datagram: int = 1400
     seed: int = 0
 
 
-def _time_steps(env, actions: np.ndarray, seed: int) -> np.ndarray:
+def _time_steps(env, actions: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Seconds per step, and for a remote env the seconds of it the server's env took."""
     env.reset(seed=seed)
-    times = []
+    times, inside = [], []
     for a in actions:
         t = time.perf_counter()
         _, _, term, trunc, _ = env.step(int(a))
         times.append(time.perf_counter() - t)
+        inside.append(getattr(env.unwrapped, "env_ms", float("nan")) / 1e3)
         if term or trunc:
             env.reset()
-    return np.array(times)
+    return np.array(times), np.array(inside)
 
 
 def run_benchmark(cfg: BenchConfig, progress: Callable[[str], None] = lambda s: None) -> list[tuple[str, float, str]]:
@@ -54,16 +58,20 @@ def run_benchmark(cfg: BenchConfig, progress: Callable[[str], None] = lambda s: 
     import gymnasium as gym
 
     import harness  # noqa: F401 - registers the envs
+    from detectors.registry import make_detector
 
     from .client import ClientConfig, RemoteClient
     from .protocol import MAX_DATAGRAM
     from .server import PTZServer, ServerConfig
 
+    def detector():
+        return make_detector(cfg.detector, **({"weights": cfg.weights} if cfg.weights else {}))
+
     server = None
     address = cfg.address
     if address is None:
         progress("starting a server on 127.0.0.1 (builds the world and detector) ...")
-        server = PTZServer(ServerConfig(port=0, detector=cfg.detector, secret=cfg.secret)).start()
+        server = PTZServer(ServerConfig(port=0, detector=cfg.detector, secret=cfg.secret), detector=detector()).start()
         address = server.address_text
     rows: list[tuple[str, float, str]] = []
     actions = np.random.default_rng(cfg.seed).integers(0, 7, cfg.steps)
@@ -83,31 +91,30 @@ def run_benchmark(cfg: BenchConfig, progress: Callable[[str], None] = lambda s: 
         rows += [("PING round trip, median", float(np.median(rtt_ms)), "ms"),
                  ("PING round trip, p95", float(np.percentile(rtt_ms, 95)), "ms")]
 
-        cases = [(f"remote, JPEG frames, {cfg.max_datagram} B datagrams", dict(max_datagram=cfg.max_datagram)),
-                 (f"remote, JPEG frames, {MAX_DATAGRAM} B datagrams", dict(max_datagram=MAX_DATAGRAM)),
+        cases = [(f"remote, JPEG, {cfg.max_datagram} B dgrams", dict(max_datagram=cfg.max_datagram)),
+                 (f"remote, JPEG, {MAX_DATAGRAM} B dgrams", dict(max_datagram=MAX_DATAGRAM)),
                  ("remote, no frames", dict(max_datagram=cfg.max_datagram, frames=False))]
-        medians = {}
         for name, opts in cases:
             progress(f"{cfg.steps} steps: {name} ...")
             env = gym.make("PTZRemote-v0", address=address, secret=cfg.secret, detector=cfg.detector,
                            config=ClientConfig(**opts))
             try:
-                t = _time_steps(env, actions, cfg.seed)
+                t, inside = _time_steps(env, actions, cfg.seed)
             finally:
                 env.close()
-            medians[name] = float(np.median(t)) * 1e3
-            rows += [(f"{name}: step, median", medians[name], "ms"),
-                     (f"{name}: steps/s", len(t) / float(t.sum()), "1/s")]
+            # round trip minus the server's env time: what the bridge itself costs (JPEG, JSON, UDP),
+            # free of the rendering noise that dominates whole steps
+            rows += [(f"{name}: step, median", float(np.median(t)) * 1e3, "ms"),
+                     (f"{name}: steps/s", len(t) / float(t.sum()), "1/s"),
+                     (f"{name}: bridge overhead, median", float(np.median(t - inside)) * 1e3, "ms")]
         progress(f"{cfg.steps} steps: in-process PTZ-v0 ...")
-        env = gym.make("PTZ-v0", detector=cfg.detector)
+        env = gym.make("PTZ-v0", detector=detector())
         try:
-            t = _time_steps(env, actions, cfg.seed)
+            t, _ = _time_steps(env, actions, cfg.seed)
         finally:
             env.close()
         local = float(np.median(t)) * 1e3
         rows += [("in-process PTZ-v0: step, median", local, "ms"), ("in-process PTZ-v0: steps/s", len(t) / float(t.sum()), "1/s")]
-        first = cases[0][0]
-        rows.append((f"UDP overhead per step ({first})", medians[first] - local, "ms"))
     finally:
         if server is not None:
             server.stop()

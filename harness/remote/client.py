@@ -29,8 +29,10 @@ from gymnasium import spaces
 
 from .protocol import (
     DEFAULT_DATAGRAM,
+    HEADER,
     MAX_DATAGRAM,
     MAX_REPLY_BYTES,
+    MAX_REQUEST_BYTES,
     MIN_DATAGRAM,
     PROTOCOL_VERSION,
     Message,
@@ -147,6 +149,9 @@ class RemoteClient:
         self._next_id += 1
         self.stats.requests += 1
         dgrams = encode_message(Message(mtype, self.session, rid, body), max_datagram, self._key)
+        total = HEADER.unpack_from(dgrams[0])[-1]
+        if total > MAX_REQUEST_BYTES:  # the server would drop it: fail now, not after the deadline
+            raise ValueError(f"{mtype.name} request of {total} bytes exceeds the protocol's {MAX_REQUEST_BYTES}")
         want = reply_type(mtype)
         # one reassembler per request: chunks of every copy of the reply merge, nothing else is kept
         reasm = Reassembler(max_pending=2, max_bytes=MAX_REPLY_BYTES, ttl_s=3600.0)
@@ -275,6 +280,8 @@ class PTZRemoteEnv(gym.Env):
         self.scenario = None
         self.frame: RemoteFrame | None = None
         self.detections = None
+        self.env_ms = float("nan")
+        """how long the server's env took for the last reset/step (the rest of a call's time is transport)"""
         self._closed = False
         hello = {
             "protocol": PROTOCOL_VERSION, "env_id": env_id, "detector": detector,
@@ -345,6 +352,7 @@ class PTZRemoteEnv(gym.Env):
 
     def _take_extras(self, msg: Message) -> None:
         b = msg.body
+        self.env_ms = float(b.get("env_ms", float("nan")))
         self.frame = RemoteFrame(msg.blob, float(b.get("time_s", 0.0))) if msg.blob else None
         d = b.get("detections")
         if d is not None:

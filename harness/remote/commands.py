@@ -87,6 +87,7 @@ def serve_bench(
     steps: int = typer.Option(40, min=1, help="env steps per case"),
     pings: int = typer.Option(200, min=1, help="PING round trips"),
     detector: str = typer.Option("yolov8n-onnx", "--detector", help="detector registry name"),
+    weights: Optional[Path] = typer.Option(None, "--weights", help="weights file overriding the detector's"),
     address: Optional[str] = typer.Option(None, help="HOST:PORT of a running server (default: start one on 127.0.0.1)"),
     secret: Optional[str] = typer.Option(None, "--secret", envvar="PTZ_SECRET", show_default=False),
     max_datagram: int = typer.Option(1400, "--max-datagram", min=512, max=65507, help="datagram size the client asks for"),
@@ -110,6 +111,7 @@ def serve_bench(
 
     try:
         rows = run_benchmark(BenchConfig(steps=steps, pings=pings, detector=detector, address=address,
+                                         weights=None if weights is None else str(weights),
                                          secret=secret or None, max_datagram=max_datagram),
                              progress=lambda s: err.print(s))
     except (DetectorError, RemoteError, RemoteTimeout) as e:

@@ -32,7 +32,6 @@ import numpy as np
 
 from .protocol import (
     DEFAULT_DATAGRAM,
-    HEADER,
     MAX_DATAGRAM,
     MAX_REQUEST_BYTES,
     MIN_DATAGRAM,
@@ -195,6 +194,8 @@ class PTZServer:
 
     def __init__(self, config: ServerConfig | None = None, detector: Any = None, world: Any = None):
         self.config = config or ServerConfig()
+        if self.config.host == "localhost":
+            self.config.host = "127.0.0.1"
         check_bind_host(self.config.host, self.config.allow_remote)
         if not MIN_DATAGRAM <= self.config.max_datagram <= MAX_DATAGRAM:
             raise ValueError(f"max_datagram must be in {MIN_DATAGRAM}..{MAX_DATAGRAM}")
@@ -335,10 +336,13 @@ class PTZServer:
                 chunk = decode_datagram(data, self._key, max_total=MAX_REQUEST_BYTES)
             except ProtocolError as e:
                 self.stats.dropped[e.reason] += 1
-                if e.reason == "version" and self._key is None and len(data) >= HEADER.size:
-                    # tell a newer client what this server speaks (no bigger than what it sent)
-                    self._send(addr, self._error(0, 0, "version", str(e), supported=[PROTOCOL_VERSION]),
-                               DEFAULT_DATAGRAM)
+                if e.reason == "version" and self._key is None:
+                    # tell a newer client what this server speaks, never in more bytes than it sent
+                    # (so a spoofed source cannot use the server as an amplifier)
+                    reply = encode_message(Message(MsgType.ERROR, 0, 0, {"code": "version", "supported": [PROTOCOL_VERSION]}))
+                    if len(reply) == 1 and len(reply[0]) <= len(data):
+                        self.stats.errors += 1
+                        self._send_raw(addr, reply)
                 return
             if chunk.type not in (MsgType.HELLO, MsgType.RESET, MsgType.STEP, MsgType.CLOSE, MsgType.PING):
                 self.stats.dropped["direction"] += 1  # a reply type: reflected or forged
@@ -460,13 +464,19 @@ class PTZServer:
         if msg.session in self._closed:
             self._send(addr, self._error(msg.session, msg.request_id, "closed", "session already closed"), small)
             return
+        if self.session is not None and self.session.id == msg.session:
+            self._send(addr, self._error(msg.session, msg.request_id, "bad_request",
+                                         "this session id is in use from another address"), small)
+            return
         try:
             env_id, kwargs, opts = self._hello_options(b)
             env = self._make_env(env_id, kwargs)
+            # configuration mistakes show now, not as an env_error at the first reset
+            env.scenarios.sample(np.random.default_rng(0), env.camera)
         except _RequestError as e:
             self._send(addr, self._error(msg.session, msg.request_id, e.code, str(e)), small)
             return
-        except (TypeError, ValueError) as e:  # bad env configuration: the field is named in the message
+        except (TypeError, ValueError, KeyError, IndexError) as e:  # bad env configuration, named in the message
             self._send(addr, self._error(msg.session, msg.request_id, "bad_config", f"{type(e).__name__}: {e}"), small)
             return
         if self.session is not None:
@@ -509,6 +519,10 @@ class PTZServer:
                 raise _RequestError("bad_config", f"{name} must be an object")
             if name == "scenarios":  # a dataclass of tuples; JSON brought lists
                 v = {k: tuple(x) if isinstance(x, list) else x for k, x in v.items()}
+            if name == "reward":  # a plain dataclass: nothing else checks its types
+                bad = [k for k, x in v.items() if x is not None and not isinstance(x, (int, float))]
+                if bad:
+                    raise _RequestError("bad_config", f"reward.{bad[0]} must be a number or boolean")
             kwargs[name] = v
         dg = b.get("max_datagram", DEFAULT_DATAGRAM)
         q = b.get("jpeg_quality", 90)
@@ -547,9 +561,11 @@ class PTZServer:
                 options["scenario"] = ScenarioSpec.model_validate_json(text)
             except ValueError as e:  # pydantic's ValidationError names the field
                 raise _RequestError("bad_scenario", str(e).replace("\n", " ")) from None
+        t = time.perf_counter()
         obs, info = s.env.reset(seed=seed, options=options)
         s.reset_done = True
-        body = {"obs": np.asarray(obs), "info": _jsonable(info), "scenario": s.env.scenario.model_dump_json()}
+        body = {"obs": np.asarray(obs), "info": _jsonable(info), "scenario": s.env.scenario.model_dump_json(),
+                "env_ms": (time.perf_counter() - t) * 1e3}
         return self._answer(s, MsgType.RESET_DONE, msg.request_id, body)
 
     def _step(self, s: _Session, msg: Message) -> Message:
@@ -558,9 +574,10 @@ class PTZServer:
         a = msg.body.get("action")
         if not isinstance(a, int) or isinstance(a, bool) or not s.env.action_space.contains(a):
             raise _RequestError("bad_action", f"action {a!r} is not in {s.env.action_space}")
+        t = time.perf_counter()
         obs, reward, terminated, truncated, info = s.env.step(a)
         body = {"obs": np.asarray(obs), "reward": float(reward), "terminated": bool(terminated),
-                "truncated": bool(truncated), "info": _jsonable(info)}
+                "truncated": bool(truncated), "info": _jsonable(info), "env_ms": (time.perf_counter() - t) * 1e3}
         return self._answer(s, MsgType.STEP_DONE, msg.request_id, body)
 
 

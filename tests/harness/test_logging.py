@@ -58,6 +58,7 @@ def test_files_get_final_names_on_close(episode):
     assert paths == {"mcap": out / f"{EPISODE}.mcap", "rrd": out / f"{EPISODE}.rrd"}
     assert all(p.is_file() and p.stat().st_size > 10_000 for p in paths.values())
     assert not list(out.glob("*.partial.*"))
+    assert (out / "ptz-harness.rbl").is_file()  # the folder's Rerun layout
 
 
 def test_formats_flag_and_config():
@@ -76,10 +77,27 @@ def test_formats_flag_and_config():
 def test_one_format_and_none(tmp_path):
     log, _ = _log_episode(tmp_path / "a", formats=("rrd",), steps=2)
     assert set(log.close()) == {"rrd"}
-    assert [p.name for p in (tmp_path / "a").iterdir()] == [f"{EPISODE}.rrd"]
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == [f"{EPISODE}.rrd", "ptz-harness.rbl"]
     off = EpisodeLogger(tmp_path / "b", RUN, EPISODE, formats=())
     off.log_step(0, None, None, {})
     assert off.close() == {} and not (tmp_path / "b").exists()
+
+
+def test_log_env_and_config(tmp_path):
+    """``log_env`` takes the frame and detections from the (unwrapped) env, as after reset and step."""
+    from types import SimpleNamespace
+
+    from harness.logging import read_rrd
+
+    log = EpisodeLogger.from_config(LogConfig(formats="rrd", flush_every=2), tmp_path, RUN, "ep-env",
+                                    scenario_json={"camera": {"base_hfov_deg": 40.0}})
+    for step, frame, dets, info, action, reward in synthetic_steps(3):
+        env = SimpleNamespace(unwrapped=SimpleNamespace(frame=SimpleNamespace(rgb=frame), detections=dets))
+        log.log_env(env, info, action, reward)
+    log.close()
+    r = read_rrd(tmp_path / "ep-env.rrd")
+    assert sorted(r.boxes["camera/image/detections"]) == [0, 1, 2, 3]
+    assert r.texts["agent/action"][0].startswith("reset")
 
 
 def test_bad_episode_id(tmp_path):
@@ -125,7 +143,10 @@ def test_mcap_round_trip(episode):
             np.testing.assert_allclose(xy.min(0), box[:2], atol=1e-3)
             np.testing.assert_allclose(xy.max(0), box[2:], atol=1e-3)
             assert text.text == f"{name} {score:.2f}"
-        assert len(gt.points) == (0 if info["gt_box"] is None else 1)
+        n_gt = (info["gt_box"] is not None) + (step % 2)  # the target, and a decoy on odd steps
+        assert len(gt.points) == len(gt.texts) == n_gt
+        if n_gt:
+            assert gt.texts[-1].text == ("gt decoy" if step % 2 else "gt 80%")
         # the step's numbers
         assert st.step == step
         assert st.confidence == pytest.approx(info["confidence"])
@@ -185,11 +206,12 @@ def test_rrd_round_trip(episode):
     for step, frame, dets, info, action, reward in data:
         assert r.boxes["camera/image/detections"][step] == len(dets)
         assert r.labels["camera/image/detections"][step] == [f"{c} {s:.2f}" for c, s in zip(dets.class_names, dets.scores)]
-        assert r.boxes["camera/image/ground_truth"][step] == (0 if info["gt_box"] is None else 1)
+        want = (["gt 80%"] if info["gt_box"] is not None else []) + (["gt decoy"] if step % 2 else [])
+        assert r.labels["camera/image/ground_truth"][step] == want
         assert r.scalars["metrics/confidence"][step] == pytest.approx(info["confidence"])
         assert r.scalars["ptz/zoom"][step] == pytest.approx(info["zoom"])
         assert r.scalars["ptz/pan"][step] == pytest.approx(info["pan"])
-        assert r.scalars["state/s_a"][step] == pytest.approx(float(info["state"][2]), rel=1e-6)
+        assert r.scalars["state"][step] == pytest.approx([float(v) for v in info["state"]], rel=1e-6)
         if step > 0:
             assert r.scalars["metrics/reward"][step] == pytest.approx(reward)
             assert r.scalars["metrics/r_pos"][step] == pytest.approx(info["r_pos"])
@@ -203,9 +225,18 @@ def test_rrd_round_trip(episode):
 
 
 def test_rrd_verify(episode):
-    _, paths, _ = episode
-    res = subprocess.run([*_rerun_cli(), "rrd", "verify", str(paths["rrd"])], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0, res.stderr[-2000:]
+    out, paths, _ = episode
+    for f in (paths["rrd"], out / "ptz-harness.rbl"):
+        res = subprocess.run([*_rerun_cli(), "rrd", "verify", str(f)], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 0, res.stderr[-2000:]
+
+
+def test_blueprint_file_lays_out_the_episode(episode):
+    from rerun.chunk import RrdReader
+
+    out, _, _ = episode
+    stores = RrdReader(out / "ptz-harness.rbl").blueprints()
+    assert len(stores) == 1 and stores[0].application_id == "ptz-harness"
 
 
 # --- a killed writer ---------------------------------------------------------------------------
@@ -213,9 +244,11 @@ _CHILD = """
 import sys, time
 from harness.logging import EpisodeLogger
 from harness.logging.bench import synthetic_steps
-log = EpisodeLogger(sys.argv[1], "run-kill", "ep-0", flush_every=5)
+# A 60 s batcher tick: only the logger's own flushes (after steps 4 and 9) may put steps on disk.
+log = EpisodeLogger(sys.argv[1], "run-kill", "ep-0", flush_every=5, rrd_flush_tick_s=60.0)
 for step, frame, dets, info, action, reward in synthetic_steps(11):
     log.log_step(step, frame, dets, info, action, reward)
+time.sleep(0.5)  # the periodic Rerun flush is started, not awaited: let the SDK's writer thread finish it
 print("logged", log.steps, flush=True)
 time.sleep(60)
 """
@@ -366,7 +399,7 @@ def test_manifest_contents(tmp_path):
 # --- harness view and the benchmark ------------------------------------------------------------
 def test_view_finds_recordings_and_refuses_bad_input(episode, tmp_path):
     from harness.cli import UserError
-    from harness.logging.commands import find_recordings, view_command
+    from harness.logging.commands import find_blueprint, find_recordings, view_command
 
     out, paths, _ = episode
     assert find_recordings(paths["rrd"]) == [paths["rrd"]]
@@ -385,6 +418,7 @@ def test_view_finds_recordings_and_refuses_bad_input(episode, tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(UserError, match="no .rrd"):
         find_recordings(tmp_path / "empty")
+    assert find_blueprint(paths["rrd"]) == out / "ptz-harness.rbl" and find_blueprint(run) is None
     cmd = view_command([paths["rrd"]], web=True, web_port=9099)
     assert cmd[-1] == str(paths["rrd"]) and "--web-viewer" in cmd
     assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and cmd[cmd.index("--web-viewer-port") + 1] == "9099"
@@ -400,14 +434,14 @@ def test_view_command_line(episode, tmp_path, capsys):
     assert e.value.code == 2 and "does not exist" in " ".join(capsys.readouterr().err.split())  # rich wraps lines
     main(["view", str(paths["rrd"]), "--web", "--print"])
     printed = " ".join(capsys.readouterr().out.split())
-    assert "--bind 127.0.0.1" in printed and str(paths["rrd"].name) in printed
+    assert "--bind 127.0.0.1" in printed and str(paths["rrd"].name) in printed and printed.endswith("ptz-harness.rbl")
 
 
 def test_logging_overhead_runs():
     from harness.logging import logging_overhead
 
     figures = logging_overhead(steps=4, verbose=False)
-    assert set(figures) == {"both", "mcap", "rrd", "jpeg", "close_ms"} and all(v > 0 for v in figures.values())
+    assert set(figures) == {"both", "both_cpu", "mcap", "rrd", "jpeg", "close_ms"} and all(v > 0 for v in figures.values())
 
 
 def test_import_stays_light():

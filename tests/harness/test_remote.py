@@ -323,6 +323,19 @@ def test_remote_env_passes_checkers(server, detector_name):
         env.close()
 
 
+def test_detections_come_along_when_asked(server, detector_name):
+    env = gym.make("PTZRemote-v0", address=server.address_text, config={"frames": False, "detections": True})
+    try:
+        env.reset(seed=7)
+        env.step(4)
+        mine, theirs = env.unwrapped.detections, server.session.env.detections
+        assert len(mine) == len(theirs)
+        assert_same((mine.boxes, mine.scores, mine.class_ids), (theirs.boxes, theirs.scores, theirs.class_ids))
+        assert env.render() is None  # no frames asked for
+    finally:
+        env.close()
+
+
 def _recv_messages(sock: socket.socket, n: int, timeout_s: float = 30.0) -> list[tuple[bytes, Message]]:
     out, end = [], time.monotonic() + timeout_s
     while len(out) < n and time.monotonic() < end:
@@ -384,6 +397,19 @@ def test_duplicate_commands_run_once(server, detector_name):
         c.request(MsgType.CLOSE, {})
     finally:
         c.close()
+
+
+def test_other_versions_told_what_the_server_speaks(server):
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.connect(server.address)
+    try:
+        s.send(_raw(version=2, payload=b"\0" * 100))
+        (_, m), = _recv_messages(s, 1, timeout_s=5)
+        assert m.type == MsgType.ERROR and m.body == {"code": "version", "supported": [PROTOCOL_VERSION]}
+        s.send(_raw(version=2, payload=b""))  # too small to answer without amplifying
+        assert _recv_messages(s, 1, timeout_s=0.3) == []
+    finally:
+        s.close()
 
 
 class LossyProxy:
@@ -478,8 +504,10 @@ def test_lossy_network_same_episode(server, reference, detector_name):
 def test_errors_are_clear(server, detector_name):
     with pytest.raises(RemoteError, match="detector"):
         gym.make("PTZRemote-v0", address=server.address_text, detector="some-other-detector")
-    with pytest.raises(RemoteError, match="bad_config"):
-        gym.make("PTZRemote-v0", address=server.address_text, reward={"no_such_field": 1})
+    for bad in ({"reward": {"no_such_field": 1}}, {"reward": {"w_pos": "x"}}, {"scenarios": {"routes": ["nowhere"]}},
+                {"camera": {"width": 5}}, {"env_id": "CartPole-v1"}):
+        with pytest.raises(RemoteError, match="bad_config"):
+            gym.make("PTZRemote-v0", address=server.address_text, **bad)
     env = gym.make("PTZRemote-v0", address=server.address_text, config={"frames": False}, disable_env_checker=True)
     try:
         with pytest.raises(RemoteError, match="reset_first"):
@@ -635,7 +663,6 @@ def test_fuzz_then_correct_episode(server, reference, detector_name):
     finally:
         fuzz.close()
         pinger.close()
-    print("fuzz:", stats)
     assert server.running
     assert stats["internal_errors"] == 0
     assert server.stats.datagrams - before >= n  # every one reached the server
