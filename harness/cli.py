@@ -250,12 +250,12 @@ def run(
     run_dir = run_suite(suite, scale=scale, out=out, detectors=dets, policy=policy, workers=workers, executor=executor,
                         resume=resume, log_episodes=logs)
     tables_dir = write_report(run_dir, run_dir / "tables")
-    con = Console()
-    con.print(f"results:  {run_dir / 'results.jsonl'}")
-    con.print(f"tables:   {tables_dir / 'tables.md'} (and .csv, .tex, figures)")
+    # plain print: rich would wrap long table rows at 80 columns when not on a terminal
+    print((tables_dir / "tables.md").read_text())
+    print(f"results:  {run_dir / 'results.jsonl'}")
+    print(f"tables:   {tables_dir / 'tables.md'} (and .csv, .tex, figures)")
     if logs:
-        con.print(f"episodes: {run_dir / 'episodes'} (open with `harness view {run_dir / 'episodes'}`)")
-    con.print((tables_dir / "tables.md").read_text())
+        print(f"episodes: {run_dir / 'episodes'} (open with `harness view {run_dir / 'episodes'}`)")
 
 
 @app.command()

@@ -13,7 +13,7 @@ _DEFAULT_ADDRESS = "127.0.0.1:5555"
 
 
 def _user_error(message: str) -> Exception:
-    from harness.cli import UserError  # lazily: harness.cli imports this module
+    from harness.errors import UserError
 
     return UserError(message)
 
