@@ -38,7 +38,7 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
             deterministic=True,
             device="cpu",
             workers=2,
-            pretrained=False,
+            pretrained=bool(cfg.init),  # False would re-initialise even a loaded checkpoint
             amp=False,
             plots=False,
             project=str(run_dir.resolve()),

@@ -3,7 +3,7 @@
 name: confidence
 description: Random target positions; each detector alone vs detector + policy (Table 1, Figure 5)
 table: table1
-detectors: [yolov8n-onnx, ssdlite-onnx, frcnn]
+detectors: [yolov8n-onnx, ssdlite-onnx]  # frcnn: no weights shipped yet (see README)
 policies: [dqn]
 baselines: [static, random, servo]
 cells:
