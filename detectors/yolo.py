@@ -54,11 +54,13 @@ class YoloDetector(Detector):
         from ultralytics import YOLO
 
         path = check_weights(weights)
+        self.imgsz = imgsz
         try:
             self.model = YOLO(str(path), task="detect")
+            # ultralytics loads some formats lazily: one tiny prediction surfaces a bad file now
+            self.model.predict(np.zeros((64, 64, 3), np.uint8), imgsz=imgsz, device=device, verbose=False)
         except Exception as e:  # noqa: BLE001 - any load failure means a bad file
             raise DetectorError(f"could not load YOLO weights {path}: {e}") from e
-        self.imgsz = imgsz
 
     def _detect_batch(self, frames: list[np.ndarray]) -> list[Detections]:
         # ultralytics expects BGR numpy images

@@ -23,13 +23,13 @@ def _vehicle_conf(det, frame):
 
 @pytest.fixture(scope="module")
 def daylight_views(world):
-    """Far targets seen small (zoom 1) and large (zoomed so the box is 48+ px tall)."""
+    """Far targets seen small (zoom 1) and medium-route targets zoomed so the box is 48+ px tall."""
     small, large = [], []
     for i, vt in enumerate(["sedan", "suv", "van", "pickup", "sports", "truck"]):
         base = dict(seed=9000 + i, hour=10.0 + i, route="far", vehicle_type=vt, aim_offset_frac=0.0,
                     vehicle_color=[(0.7, 0.1, 0.1), (0.1, 0.2, 0.6), (0.85, 0.85, 0.85), (0.1, 0.4, 0.1), (0.9, 0.6, 0.05), (0.3, 0.3, 0.3)][i])
         small.append(world.initialize(ScenarioSpec(**base, initial_zoom=1.0)))
-        big = world.initialize(ScenarioSpec(**base, initial_zoom=12.0 if vt != "truck" else 7.0))
+        big = world.initialize(ScenarioSpec(**{**base, "route": "medium"}, initial_zoom=14.0 if vt != "truck" else 5.0))
         assert big.target.box[3] - big.target.box[1] >= 48
         large.append(big)
     return small, large
