@@ -1,0 +1,39 @@
+total_timesteps: 15000
+learning_rate: 0.001
+buffer_size: 20000
+batch_size: 256
+gamma: 0.995
+target_update_interval: 100
+exploration_eps: 0.1
+learning_starts: 1000
+train_freq: 4
+gradient_steps: 1
+net_arch:
+- 64
+- 64
+seed: 0
+n_envs: 1
+detector: yolov8n-onnx
+detector_kwargs:
+  threads: 1
+env_id: PTZ-v0
+reward:
+  use_pos: false
+scenarios:
+  hours:
+  - 7.0
+  - 18.0
+  weathers:
+  - clear
+  - overcast
+  - rain
+  routes:
+  - near
+  - medium
+  - far
+  - drive
+  aim_offset_frac: 0.8
+checkpoint_every: 2500
+eval_every: 0
+eval_episodes: 5
+out: runs/train/dqn_no_rpos
