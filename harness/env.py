@@ -153,9 +153,9 @@ class PTZEnv(gym.Env):
         self._world = world
         G = self.reward_cfg.G
         self.action_space = spaces.Discrete(len(PTZCommand))
-        self.observation_space = spaces.Box(
-            low=np.array([-1.0, -1.0, 0.0], np.float32), high=np.array([1.0, 1.0, G], np.float32), dtype=np.float32
-        )
+        self._state_low = np.array([-1.0, -1.0, 0.0], np.float32)
+        self._state_high = np.array([1.0, 1.0, G], np.float32)
+        self.observation_space = spaces.Box(low=self._state_low, high=self._state_high, dtype=np.float32)
         self.scenario: ScenarioSpec | None = None
         self.frame = None
         self.detections: Detections | None = None
@@ -243,7 +243,7 @@ class PTZEnv(gym.Env):
         return state, info
 
     def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
-        return np.clip(state, self.observation_space.low, self.observation_space.high).astype(np.float32)
+        return np.clip(state, self._state_low, self._state_high).astype(np.float32)
 
 
 class PTZExtendedEnv(PTZEnv):
