@@ -30,7 +30,8 @@ def confidence_curves(results, out: Path) -> Path | None:
     res = sorted((r for r in results if r["suite"] == "confidence" and r["policy"] == "dqn"), key=lambda r: r["id"])
     if not res:
         return None
-    det = res[0]["detector"]
+    dets = [r["detector"] for r in res]
+    det = "yolov8n-onnx" if "yolov8n-onnx" in dets else dets[0]  # the default in-the-loop detector
     res = [r for r in res if r["detector"] == det][:10]
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
