@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .camera import look_at_angles
+from .camera import PTZCamera, look_at_angles
 from .spec import ROUTE_DISTANCES_M, DECOY_TYPES, VEHICLE_TYPES, CameraSpec, DecoySpec, ScenarioSpec, WeatherSpec
 from .world import World
 
@@ -16,10 +16,6 @@ __all__ = ["contact_sheet", "benchmark"]
 
 _HOURS = (6.8, 12.0, 17.6, 22.0)
 _WEATHERS = ("clear", "overcast", "fog", "rain", "snow")
-
-
-def cam_spec_position(cam: CameraSpec) -> list[float]:
-    return [cam.mount_xy_m[0], cam.mount_xy_m[1], cam.mount_height_m]
 
 
 def _label(img: np.ndarray, text: str) -> np.ndarray:
@@ -81,7 +77,7 @@ def contact_sheet(out: Path, world: World | None = None, width: int = 320, heigh
         spec = ScenarioSpec(seed=i, hour=11.0, route="near", vehicle_type=name, vehicle_color=palette[i], initial_zoom=4.0 if name not in ("bus", "truck") else 2.2, aim_offset_frac=0.0, camera=cam)
         f = world.initialize(spec)
         tiles.append(_label(_draw_boxes(f.rgb[..., ::-1], f), name))
-    pan, tilt = look_at_angles(cam_spec_position(cam), [ROUTE_DISTANCES_M['near'] + 1.8, 0.0, 0.9])
+    pan, tilt = look_at_angles(PTZCamera(cam).position(), [ROUTE_DISTANCES_M['near'] + 1.8, 0.0, 0.9])
     for kind in DECOY_TYPES:
         # the decoy stands where the (hidden-away) target would be looked at
         spec = ScenarioSpec(seed=9, hour=11.0, route="near", along_m=60.0, decoys=[DecoySpec(kind=kind, route="near", along_m=0.0)],

@@ -17,6 +17,7 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .atmosphere import Lighting, composite_weather, fog_coefficient, lighting_for
 from .meshes import MeshBatch
@@ -411,8 +412,6 @@ def _quat_x_to_y() -> list[float]:
 
 def _quat_from_dir(d: np.ndarray) -> list[float]:
     """Quaternion (wxyz) turning +x onto direction d."""
-    from scipy.spatial.transform import Rotation
-
     d = np.asarray(d, float) / np.linalg.norm(d)
     yaw = math.atan2(d[1], d[0])
     pitch = -math.asin(np.clip(d[2], -1, 1))
