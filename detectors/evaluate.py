@@ -17,7 +17,7 @@ import numpy as np
 
 from .base import DECOY, VEHICLE, Detections, Detector
 
-__all__ = ["ValSample", "load_split", "evaluate", "confidence_by_height", "plot_confidence_curves", "HEIGHT_BINS"]
+__all__ = ["ValSample", "load_split", "evaluate", "confidence_by_height", "plot_confidence_curves", "plot_shipped_curves", "HEIGHT_BINS"]
 
 #: pixel-height bins of the confidence curve
 HEIGHT_BINS = (0, 6, 10, 16, 24, 32, 48, 64, 96, 1000)
@@ -127,3 +127,23 @@ def plot_confidence_curves(curves: dict[str, list[dict]], out: Path | str, title
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def plot_shipped_curves(weights_dir: Path | str, out: Path | str | None = None) -> Path:
+    """Every shipped detector's confidence-against-height curve (from its card) in one plot.
+
+    :param weights_dir: folder holding the ``NAME.json`` cards written by training.
+    :param out: PNG to write; default ``WEIGHTS_DIR/confidence_vs_height.png``.
+    """
+    import json
+
+    weights_dir = Path(weights_dir)
+    curves = {}
+    for card_path in sorted(weights_dir.glob("*.json")):
+        card = json.loads(card_path.read_text())
+        if "confidence_by_height" in card:
+            curves[card["name"]] = card["confidence_by_height"]
+    if not curves:
+        raise ValueError(f"no detector cards with a confidence curve in {weights_dir}")
+    return plot_confidence_curves(curves, out or weights_dir / "confidence_vs_height.png",
+                                  title="Shipped detectors: confidence rises with target size (validation scenes)")

@@ -54,6 +54,7 @@ class OnnxDetector(Detector):
         opts = ort.SessionOptions()
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
+        opts.log_severity_level = 4  # failures raise; the log line would only repeat them on stderr
         providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if device == "cuda" else ["CPUExecutionProvider"]
         try:
             self.session = ort.InferenceSession(str(path), opts, providers=providers)
@@ -81,7 +82,14 @@ class OnnxDetector(Detector):
     def _detect_one(self, frame: np.ndarray) -> Detections:
         img, s, (left, top) = letterbox(frame, self.hw)
         x = (img.astype(np.float32) / 255.0).transpose(2, 0, 1)[None]
-        outs = self.session.run(None, {self.input_name: x})
+        try:
+            outs = self.session.run(None, {self.input_name: x})
+        except Exception as e:  # noqa: BLE001 - narrowed just below
+            if self.layout == "torchvision" and "requested shape:{0,-1}" in str(e):
+                # A two-stage graph whose RPN kept no proposal reshapes an empty tensor to
+                # (0, -1), which ONNX Runtime rejects: PyTorch returns no detections there.
+                return Detections()
+            raise
         if self.layout == "torchvision":
             boxes, scores, labels = outs[0], outs[1], outs[2]
             keep = scores >= self.conf

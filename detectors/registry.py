@@ -60,6 +60,9 @@ _REGISTRY: dict[str, DetectorEntry] = {
         {"arch": "frcnn", "weights": "frcnn.pt"},
         "Faster R-CNN MobileNetV3-FPN (torchvision), two-stage; stands in for Cascade R-CNN",
     ),
+    "frcnn-onnx": DetectorEntry(
+        "detectors.onnx:OnnxDetector", {"weights": "frcnn.onnx"}, "Faster R-CNN exported to ONNX, run by ONNX Runtime"
+    ),
     "onnx": DetectorEntry(
         "detectors.onnx:OnnxDetector", {}, "any YOLOv8/YOLOX-style or torchvision-style ONNX model: pass weights=PATH"
     ),

@@ -1,9 +1,12 @@
 """SSDlite320 MobileNetV3 and Faster R-CNN MobileNetV3-FPN through torchvision.
 
 Both are built without downloaded weights (``weights=None``,
-``weights_backbone=None``) and trained from scratch on the rendered data
-set. Labels count from 1 inside torchvision (0 is background); the adapter
-maps them back to the shared class ids.
+``weights_backbone=None``) and trained on the rendered data set. Faster R-CNN
+can start its MobileNetV3 backbone from the project's own SSDlite weights
+(``backbone_from``): the two share the backbone's early and middle stages,
+which makes the two-stage model trainable on CPUs in about an hour. Labels
+count from 1 inside torchvision (0 is background); the adapter maps them back
+to the shared class ids.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ import numpy as np
 from .base import CLASS_NAMES, Detections, Detector, DetectorError
 from .yolo import check_weights
 
-__all__ = ["build_model", "TorchvisionDetector", "train_torchvision", "export_torchvision_onnx"]
+__all__ = ["build_model", "transfer_backbone", "TorchvisionDetector", "train_torchvision", "export_torchvision_onnx",
+           "save_half_precision"]
 
 ARCHS = ("ssdlite", "frcnn")
 
@@ -29,10 +33,56 @@ def build_model(arch: str):
     if arch == "ssdlite":
         return D.ssdlite320_mobilenet_v3_large(weights=None, weights_backbone=None, num_classes=n, score_thresh=0.01)
     if arch == "frcnn":
-        return D.fasterrcnn_mobilenet_v3_large_fpn(
-            weights=None, weights_backbone=None, num_classes=n, min_size=240, max_size=320, box_score_thresh=0.01
+        from torchvision.models.detection.anchor_utils import AnchorGenerator
+
+        model = D.fasterrcnn_mobilenet_v3_large_fpn(
+            weights=None, weights_backbone=None, num_classes=n, min_size=240, max_size=320, box_score_thresh=0.01,
+            # SSDlite's input normalisation, so a backbone taken from it sees what it was trained on
+            image_mean=[0.5, 0.5, 0.5], image_std=[0.5, 0.5, 0.5],
+            # fewer proposals and sampled RoIs than the COCO defaults: 3.5x faster training on CPU
+            # (measured ~280 ms against ~1000 ms per image) for a scene with a handful of objects
+            rpn_pre_nms_top_n_train=600, rpn_post_nms_top_n_train=300, box_batch_size_per_image=128,
+            rpn_pre_nms_top_n_test=300, rpn_post_nms_top_n_test=150,
         )
+        # Far vehicles are 5-30 px tall and wide: smaller, flatter anchors than COCO's 32-512 px
+        # squares. Same count per location (5 sizes x 3 ratios), so the RPN head is unchanged.
+        model.rpn.anchor_generator = AnchorGenerator(((16, 32, 64, 128, 256),) * 3, ((0.25, 0.5, 1.0),) * 3)
+        return model
     raise DetectorError(f"unknown torchvision architecture {arch!r}; known: {', '.join(ARCHS)}")
+
+
+def transfer_backbone(model, weights: Path | str) -> int:
+    """Copy MobileNetV3 backbone tensors from a trained SSDlite into a Faster R-CNN.
+
+    Both backbones are torchvision's ``mobilenet_v3_large`` features in the same
+    order; SSDlite built without downloaded weights has a reduced tail, so the
+    copy stops at the first tensor whose name or shape differs.
+
+    :param model: a Faster R-CNN from :func:`build_model`.
+    :param weights: an SSDlite state-dict file.
+    :return: the number of tensors copied.
+    """
+    import torch
+
+    try:
+        state = torch.load(str(check_weights(weights)), map_location="cpu", weights_only=True)
+    except DetectorError:
+        raise
+    except Exception as e:  # noqa: BLE001 - any failure means unusable weights
+        raise DetectorError(f"could not read backbone weights {weights}: {e}") from e
+    state = state.get("model", state)
+    src = [(k, v) for k, v in state.items() if k.startswith("backbone.features.")]
+    dst = model.state_dict()
+    names = [k for k in dst if k.startswith("backbone.body.")]
+    copied = {}
+    for (ks, v), kd in zip(src, names):
+        if ks.rsplit(".", 1)[-1] != kd.rsplit(".", 1)[-1] or v.shape != dst[kd].shape:
+            break
+        copied[kd] = v
+    if not copied:
+        raise DetectorError(f"{weights} holds no MobileNetV3 backbone that fits a Faster R-CNN")
+    model.load_state_dict(copied, strict=False)
+    return len(copied)
 
 
 def _load(arch: str, weights: Path):
@@ -106,14 +156,19 @@ class _CocoDataset:
         return x, {"boxes": torch.from_numpy(boxes.astype(np.float32)), "labels": torch.from_numpy(labels)}
 
 
-def train_torchvision(cfg, data: Path, run_dir: Path) -> tuple[Path, Path | None]:
-    """Train from scratch with AdamW and a cosine schedule; checkpoint every epoch."""
+def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
+    """Train with AdamW and a one-cycle schedule; checkpoint every epoch."""
     import torch
     from torch.utils.data import DataLoader
     from tqdm import tqdm
 
     torch.manual_seed(cfg.seed)
     model = build_model(cfg.name)
+    if cfg.init:
+        model = _load(cfg.name, check_weights(cfg.init)).train()
+    elif cfg.backbone_from:
+        n = transfer_backbone(model, cfg.backbone_from)
+        print(f"backbone: copied {n} tensors from {cfg.backbone_from}")
     ds = _CocoDataset(data, "train", flip=True)
     loader = DataLoader(ds, batch_size=cfg.batch, shuffle=True, num_workers=0, collate_fn=lambda b: tuple(zip(*b)),
                         generator=torch.Generator().manual_seed(cfg.seed))
@@ -151,10 +206,7 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> tuple[Path, Path | None
             f.write(json.dumps({"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": round(time.time() - t0, 1)}) + "\n")
     weights = run_dir / f"{cfg.name}.pt"
     torch.save({"model": model.state_dict()}, weights)
-    onnx_path = None
-    if cfg.name == "ssdlite":
-        onnx_path = export_torchvision_onnx(cfg.name, weights, run_dir / f"{cfg.name}.onnx")
-    return weights, onnx_path
+    return weights
 
 
 def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, int] = (240, 320)) -> Path:
@@ -176,3 +228,18 @@ def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, 
     torch.onnx.export(Wrapper(model), (dummy,), str(out), opset_version=17, input_names=["images"],
                       output_names=["boxes", "scores", "labels"], dynamo=False)
     return out
+
+
+def save_half_precision(weights: Path | str, out: Path | str) -> Path:
+    """Write a state dict with its float tensors in float16: half the file, for shipping.
+
+    ``load_state_dict`` copies them back into the float32 model, so inference
+    runs in float32 on weights rounded to 11 significant bits.
+    """
+    import torch
+
+    state = torch.load(str(check_weights(weights)), map_location="cpu", weights_only=True)
+    state = state.get("model", state)
+    half = {k: v.half() if v.is_floating_point() else v for k, v in state.items()}
+    torch.save({"model": half}, str(out))
+    return Path(out)

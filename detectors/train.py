@@ -46,7 +46,9 @@ class TrainConfig:
     resume: bool = False
     """continue from the last checkpoint in `out`"""
     init: str = ""
-    """start from these weights (fine-tuning) instead of from scratch; YOLO only"""
+    """start from these weights (fine-tuning) instead of from scratch"""
+    backbone_from: str = ""
+    """frcnn only: start the MobileNetV3 backbone from these SSDlite weights (the project's own)"""
 
 
 def _dataset_size(data: Path) -> dict:
@@ -58,6 +60,8 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     """Train, validate, export and (optionally) install one detector; returns its card."""
     if cfg.name not in TRAINABLE:
         raise DetectorError(f"cannot train {cfg.name!r}; trainable: {', '.join(TRAINABLE)}")
+    if cfg.backbone_from and cfg.name != "frcnn":
+        raise DetectorError("--backbone-from applies to frcnn only (it takes SSDlite's MobileNetV3 backbone)")
     data = Path(cfg.data)
     if not (data / "dataset.json").is_file():
         raise DetectorError(f"no data set at {data}: render one with `harness detectors dataset --out {data}`")
@@ -69,9 +73,11 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
 
         weights, onnx_path = train_yolo(cfg, data, run_dir)
     else:
-        from .torchvision_models import train_torchvision
+        from .torchvision_models import export_torchvision_onnx, save_half_precision, train_torchvision
 
-        weights, onnx_path = train_torchvision(cfg, data, run_dir)
+        # shipped in float16 (half the file); validated and exported from exactly those weights
+        weights = save_half_precision(train_torchvision(cfg, data, run_dir), run_dir / f"{cfg.name}-fp16.pt")
+        onnx_path = export_torchvision_onnx(cfg.name, weights, run_dir / f"{cfg.name}.onnx")
     train_s = time.time() - t0
 
     from .evaluate import confidence_by_height, evaluate, load_split, plot_confidence_curves
@@ -89,6 +95,8 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     card = {
         "name": cfg.name,
         "fine_tuned_from": parent,
+        "backbone_from": cfg.backbone_from or None,
+        "weights_dtype": "float32" if cfg.name == "yolov8n" else "float16",
         "command": command or " ".join(sys.argv),
         "config": asdict(cfg),
         "dataset": _dataset_size(data),
@@ -102,9 +110,11 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     (run_dir / "card.json").write_text(json.dumps(card, indent=2))
     if cfg.install:
         WEIGHTS_DIR.mkdir(exist_ok=True)
-        shutil.copy2(weights, WEIGHTS_DIR / f"{cfg.name}{Path(weights).suffix}")
-        if onnx_path is not None:
-            shutil.copy2(onnx_path, WEIGHTS_DIR / f"{cfg.name}.onnx")
+        shutil.copy2(weights, WEIGHTS_DIR / f"{cfg.name}.pt")
+        shutil.copy2(onnx_path, WEIGHTS_DIR / f"{cfg.name}.onnx")
         (WEIGHTS_DIR / f"{cfg.name}.json").write_text(json.dumps(card, indent=2))
         shutil.copy2(plot, WEIGHTS_DIR / f"{cfg.name}_confidence_vs_height.png")
+        from .evaluate import plot_shipped_curves
+
+        plot_shipped_curves(WEIGHTS_DIR)
     return card

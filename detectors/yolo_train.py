@@ -46,6 +46,9 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
             exist_ok=True,
             save_period=1,
             close_mosaic=max(1, cfg.epochs // 4),
+            # warm-up restarts the head's bias at a high rate: on a trained model it undid
+            # the first fine-tune's gains (mAP 0.88 -> 0.81 after 2 epochs)
+            **({"warmup_epochs": 0.0} if cfg.init else {}),
             **({"lr0": cfg.lr} if cfg.lr else {}),
         )
     best = run_dir / "train" / "weights" / "best.pt"

@@ -108,6 +108,19 @@ def detectors_dataset(
     Console().print(f"wrote {path}")
 
 
+@detectors_app.command("curves")
+def detectors_curves(out: Optional[Path] = typer.Option(None, help="PNG to write (default: detectors/weights/confidence_vs_height.png)")) -> None:
+    """Plot every shipped detector's confidence against vehicle height, from the training cards."""
+    from detectors.evaluate import plot_shipped_curves
+    from detectors.registry import WEIGHTS_DIR
+
+    try:
+        path = plot_shipped_curves(WEIGHTS_DIR, out)
+    except ValueError as e:
+        raise UserError(str(e)) from e
+    Console().print(f"wrote {path}")
+
+
 @detectors_app.command("list")
 def detectors_list() -> None:
     """The registered detectors and whether their weights are shipped."""
@@ -133,7 +146,7 @@ def detectors_bench(frames: int = typer.Option(30, min=1), threads: int = typer.
 
 @detectors_app.command("export")
 def detectors_export(
-    name: str = typer.Argument(..., help="yolov8n or ssdlite"),
+    name: str = typer.Argument(..., help="yolov8n, ssdlite or frcnn"),
     weights: Optional[Path] = typer.Option(None, help="checkpoint (default: the shipped one)"),
     out: Optional[Path] = typer.Option(None, help="ONNX file to write"),
 ) -> None:
@@ -171,13 +184,15 @@ def detectors_train(
     out: Path = typer.Option(Path("runs/detectors"), help="checkpoints and logs"),
     install: bool = typer.Option(True, help="copy the weights and card into detectors/weights/"),
     resume: bool = typer.Option(False, help="continue from the last checkpoint"),
-    init: Optional[Path] = typer.Option(None, help="fine-tune from these weights (YOLO) instead of from scratch"),
+    init: Optional[Path] = typer.Option(None, help="fine-tune from these weights instead of from scratch"),
+    backbone_from: Optional[Path] = typer.Option(None, help="frcnn: start the backbone from these SSDlite weights"),
 ) -> None:
     """Train a detector with progress and checkpoints; validate (mAP@0.5), plot, export ONNX, ship."""
     from detectors.train import TrainConfig, train_detector
 
     cfg = TrainConfig(name=name, data=str(data), epochs=epochs, batch=batch, imgsz=imgsz, lr=lr, seed=seed,
-                      out=str(out), install=install, resume=resume, init=str(init) if init else "")
+                      out=str(out), install=install, resume=resume, init=str(init) if init else "",
+                      backbone_from=str(backbone_from) if backbone_from else "")
     card = train_detector(cfg, command="harness " + " ".join(sys.argv[1:]))
     Console().print(f"{name}: val mAP@0.5 vehicle {card['val_map50_vehicle']:.3f}, decoy {card['val_map50_decoy']:.3f}; "
                     f"trained in {card['train_seconds'] / 60:.1f} min")

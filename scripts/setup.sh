@@ -4,7 +4,8 @@
 #   2. a dependency environment with the pinned packages of requirements.lock, shared
 #      between checkouts and keyed by the lock file's hash (the first run installs
 #      several GB of PyTorch from this machine's local files; later runs are quick),
-#   3. this checkout's own .venv, which sees those packages and has `harness` installed.
+#   3. this checkout's own .venv, which sees those packages and has `harness` installed,
+#   4. weights derived from the shipped ones (Faster R-CNN in ONNX: too large to commit).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -78,3 +79,15 @@ export YOLO_OFFLINE=1
 export YOLO_CONFIG_DIR="$ROOT/.cache/ultralytics"
 export MPLBACKEND=Agg
 mkdir -p "$YOLO_CONFIG_DIR"
+
+# --- 4. derived weights ------------------------------------------------------------------
+# Faster R-CNN's ONNX file is too large to commit; export it from the shipped weights.
+if [ -f "$ROOT/detectors/weights/frcnn.pt" ] && [ ! -f "$ROOT/detectors/weights/frcnn.onnx" ]; then
+  say "exporting detectors/weights/frcnn.onnx from frcnn.pt"
+  mkdir -p "$ROOT/.cache"
+  if ! (cd "$ROOT" && "$VENV/bin/python" -m harness.cli detectors export frcnn >/dev/null 2>"$ROOT/.cache/frcnn-export.log"); then
+    cat "$ROOT/.cache/frcnn-export.log" >&2
+    say "exporting frcnn.onnx failed (log above)"
+    exit 1
+  fi
+fi

@@ -3,7 +3,7 @@
 name: confidence
 description: Random target positions; each detector alone vs detector + policy (Table 1, Figure 5)
 table: table1
-detectors: [yolov8n-onnx, ssdlite-onnx]  # frcnn: no weights shipped yet (see README)
+detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
 policies: [dqn]
 baselines: [static, random, servo]
 cells:

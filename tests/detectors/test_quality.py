@@ -8,7 +8,7 @@ from detectors.registry import WEIGHTS_DIR, make_detector
 from scenes.camera import look_at_angles
 from scenes.spec import DecoySpec, ScenarioSpec
 
-SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn", "frcnn.pt")) if (WEIGHTS_DIR / w).is_file()]
+SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn-onnx", "frcnn.onnx")) if (WEIGHTS_DIR / w).is_file()]
 
 
 def _vehicle_conf(det, frame):
@@ -77,3 +77,16 @@ def test_yolo_vehicle_map50_on_held_out_scenes(world, tmp_path):
     render_dataset(DatasetConfig(out=str(tmp_path / "ds"), train=1, val=80, seed=4242), world=world)
     ev = evaluate(make_detector("yolov8n-onnx"), load_split(tmp_path / "ds", "val"))
     assert ev["map50_vehicle"] >= 0.8, ev["map50_vehicle"]
+
+
+@pytest.mark.skipif("frcnn-onnx" not in SHIPPED, reason="Faster R-CNN weights not shipped")
+def test_frcnn_onnx_matches_pytorch(daylight_views):
+    """Same boxes and scores, also on a frame where the RPN keeps no proposal (uniform grey)."""
+    onnx, torch_det = make_detector("frcnn-onnx"), make_detector("frcnn")
+    frames = [np.full((240, 320, 3), 128, np.uint8)] + [f.rgb for f in daylight_views[1][:2]]
+    for frame in frames:
+        a, b = onnx.detect(frame), torch_det.detect(frame)
+        assert len(a) == len(b)
+        np.testing.assert_allclose(a.scores, b.scores, atol=1e-3)
+        np.testing.assert_allclose(a.boxes, b.boxes, atol=0.5)
+    assert len(onnx.detect(frames[0])) == 0 and len(onnx.detect(frames[1])) > 0

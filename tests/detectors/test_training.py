@@ -7,7 +7,8 @@ import pytest
 
 from detectors.base import DetectorError
 from detectors.dataset import DatasetConfig, render_dataset
-from detectors.registry import make_detector
+from detectors.registry import WEIGHTS_DIR, make_detector
+from detectors.torchvision_models import build_model, transfer_backbone
 from detectors.train import TrainConfig, train_detector
 
 
@@ -29,10 +30,12 @@ def test_dataset_layout(tiny_dataset):
             assert cls in ("0", "1") and all(0.0 <= float(v) <= 1.0 for v in box)
 
 
-@pytest.mark.parametrize("name", ["ssdlite", "yolov8n"])
+@pytest.mark.parametrize("name", ["ssdlite", "yolov8n", "frcnn"])
 def test_train_validate_export(tiny_dataset, tmp_path, name):
-    cfg = TrainConfig(name=name, data=str(tiny_dataset), epochs=1, batch=4, out=str(tmp_path), install=False)
+    backbone = str(WEIGHTS_DIR / "ssdlite.pt") if name == "frcnn" and (WEIGHTS_DIR / "ssdlite.pt").is_file() else ""
+    cfg = TrainConfig(name=name, data=str(tiny_dataset), epochs=1, batch=4, out=str(tmp_path), install=False, backbone_from=backbone)
     card = train_detector(cfg, command="test")
+    assert card["backbone_from"] == (backbone or None)
     assert 0.0 <= card["val_map50_vehicle"] <= 1.0 and card["dataset"]["train"] == 6
     assert (tmp_path / name / "confidence_vs_height.png").is_file()
     onnx = next((tmp_path / name).rglob("*.onnx"))
@@ -46,3 +49,45 @@ def test_unknown_trainable_and_missing_dataset(tmp_path):
         train_detector(TrainConfig(name="onnx"))
     with pytest.raises(DetectorError, match="no data set"):
         train_detector(TrainConfig(name="ssdlite", data=str(tmp_path / "none")))
+
+
+@pytest.mark.skipif(not (WEIGHTS_DIR / "ssdlite.pt").is_file(), reason="SSDlite weights not shipped")
+def test_frcnn_backbone_starts_from_ssdlite():
+    import torch
+
+    ssd = torch.load(str(WEIGHTS_DIR / "ssdlite.pt"), map_location="cpu", weights_only=True)["model"]
+    model = build_model("frcnn")
+    first = model.state_dict()["backbone.body.0.0.weight"].clone()
+    n = transfer_backbone(model, WEIGHTS_DIR / "ssdlite.pt")
+    assert n > 100
+    got = model.state_dict()["backbone.body.0.0.weight"]
+    assert torch.equal(got, ssd["backbone.features.0.0.0.weight"]) and not torch.equal(got, first)
+
+
+def test_backbone_from_is_checked(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(DetectorError):
+        transfer_backbone(build_model("frcnn"), bad)
+    with pytest.raises(DetectorError, match="frcnn only"):
+        train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), backbone_from=str(bad)))
+
+
+def test_shipped_curves_plot_every_card(tmp_path):
+    from detectors.evaluate import plot_shipped_curves
+
+    curve = [{"lo": 0, "hi": 16, "n": 3, "mean": 0.2, "median": 0.2}, {"lo": 16, "hi": 64, "n": 4, "mean": 0.9, "median": 0.9}]
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.json").write_text(json.dumps({"name": name, "confidence_by_height": curve}))
+    out = plot_shipped_curves(tmp_path)
+    assert out == tmp_path / "confidence_vs_height.png" and out.stat().st_size > 1000
+    with pytest.raises(ValueError, match="no detector cards"):
+        plot_shipped_curves(tmp_path / "empty")
+
+
+@pytest.mark.skipif(not (WEIGHTS_DIR / "ssdlite.pt").is_file(), reason="SSDlite weights not shipped")
+def test_fine_tune_records_its_parent(tiny_dataset, tmp_path):
+    cfg = TrainConfig(name="ssdlite", data=str(tiny_dataset), epochs=1, batch=4, out=str(tmp_path), install=False,
+                      init=str(WEIGHTS_DIR / "ssdlite.pt"), lr=1e-5)
+    card = train_detector(cfg, command="test")
+    assert card["fine_tuned_from"]["name"] == "ssdlite" and card["fine_tuned_from"]["command"].startswith("harness detectors train")
