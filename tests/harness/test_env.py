@@ -62,7 +62,7 @@ def test_truncation_and_end_reason():
 
 def test_success_ends_early_with_bonus():
     e = PTZEnv()
-    spec = ScenarioSpec(route="near", hour=12.0, vehicle_type="sedan", initial_zoom=4.0, aim_offset_frac=0.0)
+    spec = ScenarioSpec(route="near", hour=12.0, vehicle_type="sedan", initial_zoom=6.0, aim_offset_frac=0.0)
     obs, info = e.reset(seed=0, options={"scenario": spec})
     assert info["confidence"] > 0.9
     total = 0.0
