@@ -35,7 +35,11 @@ def check_weights(path: Path | str | None) -> Path:
         raise DetectorError("this detector needs weights=PATH")
     p = Path(path)
     if not p.is_file():
-        raise DetectorError(f"weights file not found: {p} (train it with `harness detectors train`, or pass weights=PATH)")
+        if p.suffix == ".onnx" and p.with_suffix(".pt").is_file():
+            hint = f"export it from {p.with_suffix('.pt').name} with `harness detectors export {p.stem}`"
+        else:
+            hint = "train it with `harness detectors train`, or pass weights=PATH"
+        raise DetectorError(f"weights file not found: {p} ({hint})")
     if p.stat().st_size < 1024:
         raise DetectorError(f"weights file {p} is too small to be a model ({p.stat().st_size} bytes): corrupt or a placeholder")
     return p

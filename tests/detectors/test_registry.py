@@ -20,6 +20,12 @@ def test_unknown_name_lists_known_names():
     assert "did you mean" in str(e.value) and "ssdlite" in str(e.value)
 
 
+def test_missing_onnx_beside_its_checkpoint_says_how_to_export(tmp_path):
+    (tmp_path / "frcnn.pt").write_bytes(b"x" * 2048)
+    with pytest.raises(DetectorError, match="harness detectors export frcnn"):
+        make_detector("frcnn-onnx", weights=tmp_path / "frcnn.onnx")
+
+
 def test_missing_weights(tmp_path):
     with pytest.raises(DetectorError, match="not found"):
         make_detector("yolov8n-onnx", weights=tmp_path / "nope.onnx")
