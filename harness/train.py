@@ -171,6 +171,11 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         buffer = ckpt.with_name(ckpt.stem.replace("dqn_", "dqn_replay_buffer_") + ".pkl")
         if buffer.is_file():
             model.load_replay_buffer(str(buffer))
+            if model.replay_buffer.n_envs != cfg.n_envs:
+                # SB3's buffer is shaped by the env count; mixing them fails deep inside with a reshape error
+                env.close()
+                raise ValueError(f"--resume: {run} was trained with n_envs={model.replay_buffer.n_envs}; "
+                                 f"resume it with n_envs={model.replay_buffer.n_envs}, not {cfg.n_envs}")
         remaining = max(cfg.total_timesteps - model.num_timesteps, 0)
     else:
         model = DQN(

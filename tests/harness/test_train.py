@@ -1,4 +1,5 @@
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -23,6 +24,8 @@ def test_smoke_training_and_resume(tmp_path):
     train(_cfg(tmp_path, 300), resume=True, progress=False)
     meta = json.loads((path.parent / "training.json").read_text())
     assert meta["num_timesteps"] == 300 and meta["resumed_from"].endswith("dqn_200_steps.zip")
+    with pytest.raises(ValueError, match="n_envs=1"):
+        train(replace(_cfg(tmp_path, 400), n_envs=2), resume=True, progress=False)
 
 
 def test_config_errors_name_the_key(tmp_path):
