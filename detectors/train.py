@@ -73,10 +73,10 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
 
         weights, onnx_path = train_yolo(cfg, data, run_dir)
     else:
-        from .torchvision_models import export_torchvision_onnx, save_half_precision, train_torchvision
+        from .torchvision_models import export_torchvision_onnx, save_compact, train_torchvision
 
-        # shipped in float16 (half the file); validated and exported from exactly those weights
-        weights = save_half_precision(train_torchvision(cfg, data, run_dir), run_dir / f"{cfg.name}-fp16.pt")
+        # shipped compact (a quarter of the file); validated and exported from exactly those weights
+        weights = save_compact(train_torchvision(cfg, data, run_dir), run_dir / f"{cfg.name}-compact.pt")
         onnx_path = export_torchvision_onnx(cfg.name, weights, run_dir / f"{cfg.name}.onnx")
     train_s = time.time() - t0
 
@@ -96,7 +96,7 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         "name": cfg.name,
         "fine_tuned_from": parent,
         "backbone_from": cfg.backbone_from or None,
-        "weights_dtype": "float32" if cfg.name == "yolov8n" else "float16",
+        "weights_dtype": "float32" if cfg.name == "yolov8n" else "int8 matrices (per-row scale), float16 rest",
         "command": command or " ".join(sys.argv),
         "config": asdict(cfg),
         "dataset": _dataset_size(data),

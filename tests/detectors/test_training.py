@@ -91,3 +91,24 @@ def test_fine_tune_records_its_parent(tiny_dataset, tmp_path):
                       init=str(WEIGHTS_DIR / "ssdlite.pt"), lr=1e-5)
     card = train_detector(cfg, command="test")
     assert card["fine_tuned_from"]["name"] == "ssdlite" and card["fine_tuned_from"]["command"].startswith("harness detectors train")
+
+
+def test_compact_weights_round_trip(tmp_path):
+    import torch
+
+    from detectors.torchvision_models import read_state, save_compact
+
+    state = build_model("frcnn").state_dict()
+    full = tmp_path / "full.pt"
+    torch.save({"model": state}, full)
+    small = save_compact(full, tmp_path / "small.pt")
+    assert small.stat().st_size < full.stat().st_size / 3
+    back = read_state(small)
+    assert back.keys() == state.keys()
+    for k, v in state.items():
+        assert back[k].shape == v.shape
+        if v.is_floating_point():
+            tol = float(v.abs().max()) / 100 + 1e-6  # int8 per row: error under a 254th of the row's range
+            assert torch.allclose(back[k].float(), v, atol=tol), k
+        else:
+            assert torch.equal(back[k], v), k
