@@ -171,10 +171,8 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
     from tqdm import tqdm
 
     torch.manual_seed(cfg.seed)
-    model = build_model(cfg.name)
-    if cfg.init:
-        model = _load(cfg.name, cfg.init).train()
-    elif cfg.backbone_from:
+    model = _load(cfg.name, cfg.init).train() if cfg.init else build_model(cfg.name)
+    if cfg.backbone_from and not cfg.init:
         n = transfer_backbone(model, cfg.backbone_from)
         print(f"backbone: copied {n} tensors from {cfg.backbone_from}")
     ds = _CocoDataset(data, "train", flip=True)
