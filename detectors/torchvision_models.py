@@ -90,7 +90,7 @@ def read_state(weights: Path | str) -> dict:
     except DetectorError:
         raise
     except Exception as e:  # noqa: BLE001 - any failure means unusable weights
-        raise DetectorError(f"could not read weights {weights}: {e}") from e
+        raise DetectorError(f"could not load weights {weights}: {e}") from e
     return state
 
 
