@@ -7,7 +7,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["CLASS_NAMES", "VEHICLE", "DECOY", "Detections", "Detector", "DetectorError", "check_frame"]
+__all__ = ["CLASS_NAMES", "VEHICLE", "DECOY", "Detections", "Detector", "DetectorError", "check_frame", "resolve_device"]
 
 #: Class ids shared by every detector, data set and label file.
 CLASS_NAMES = ("vehicle", "decoy")
@@ -72,6 +72,22 @@ def check_frame(frame: np.ndarray) -> np.ndarray:
     return frame
 
 
+def resolve_device(device: str, backend: str = "torch") -> str:
+    """``"auto"`` becomes ``"cuda"`` where the backend sees an NVIDIA GPU, else ``"cpu"``; other values pass.
+
+    :param backend: ``"torch"`` (PyTorch models) or ``"onnx"`` (ONNX Runtime's CUDA provider).
+    """
+    if device != "auto":
+        return device
+    if backend == "onnx":
+        import onnxruntime as ort
+
+        return "cuda" if "CUDAExecutionProvider" in ort.get_available_providers() else "cpu"
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
+
+
 class Detector:
     """Detect vehicles and decoys in RGB uint8 frames.
 
@@ -79,7 +95,7 @@ class Detector:
     :meth:`detect_batch` validate frames first.
 
     :param conf: drop detections scoring below this.
-    :param device: ``"cpu"`` or ``"cuda"``.
+    :param device: ``"cpu"``, ``"cuda"`` or ``"auto"`` (CUDA where present; see :func:`resolve_device`).
     """
 
     name = "detector"

@@ -41,7 +41,8 @@ class DatasetConfig:
     """drives every scenario; train and val use disjoint streams of it"""
     width: int = 320
     height: int = 240
-    zoom_max: float = 16.0
+    zoom_max: float = 6.0
+    """zoom is drawn log-uniform from 1 to this: far targets at zoom 1 (~15 px tall) to near ones filling the frame"""
     decoy_prob: float = 0.6
     """chance that a scene has a decoy"""
     aim_at_decoy_prob: float = 0.35

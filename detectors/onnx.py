@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .base import Detections, Detector, DetectorError
+from .base import Detections, Detector, DetectorError, resolve_device
 from .yolo import check_weights
 
 __all__ = ["OnnxDetector", "letterbox"]
@@ -46,8 +46,8 @@ class OnnxDetector(Detector):
     :param iou: NMS IoU threshold for YOLO-style outputs.
     """
 
-    def __init__(self, weights: Path | str | None = None, conf: float = 0.05, iou: float = 0.6, threads: int = 2, device: str = "cpu"):
-        super().__init__(conf, device)
+    def __init__(self, weights: Path | str | None = None, conf: float = 0.05, iou: float = 0.6, threads: int = 2, device: str = "auto"):
+        super().__init__(conf, resolve_device(device, "onnx"))
         import onnxruntime as ort
 
         path = check_weights(weights)
@@ -55,7 +55,7 @@ class OnnxDetector(Detector):
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
         opts.log_severity_level = 4  # failures raise; the log line would only repeat them on stderr
-        providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if device == "cuda" else ["CPUExecutionProvider"]
+        providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if self.device == "cuda" else ["CPUExecutionProvider"]
         try:
             self.session = ort.InferenceSession(str(path), opts, providers=providers)
         except Exception as e:  # noqa: BLE001

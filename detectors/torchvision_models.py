@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import CLASS_NAMES, Detections, Detector, DetectorError
+from .base import CLASS_NAMES, Detections, Detector, DetectorError, resolve_device
 from .yolo import check_weights
 
 __all__ = ["build_model", "transfer_backbone", "TorchvisionDetector", "train_torchvision", "export_torchvision_onnx",
@@ -112,12 +112,12 @@ class TorchvisionDetector(Detector):
     :param weights: state-dict file.
     """
 
-    def __init__(self, arch: str, weights: Path | str, conf: float = 0.05, device: str = "cpu", threads: int = 2):
-        super().__init__(conf, device)
+    def __init__(self, arch: str, weights: Path | str, conf: float = 0.05, device: str = "auto", threads: int = 2):
+        super().__init__(conf, resolve_device(device, "torch"))
         import torch
 
         torch.set_num_threads(threads)
-        self.model = _load(arch, weights).to(device)
+        self.model = _load(arch, weights).to(self.device)
         self.arch = arch
 
     def _detect_batch(self, frames: list[np.ndarray]) -> list[Detections]:

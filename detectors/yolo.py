@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import Detections, Detector, DetectorError
+from .base import Detections, Detector, DetectorError, resolve_device
 
 __all__ = ["YoloDetector", "ultralytics_offline", "check_weights"]
 
@@ -52,8 +52,8 @@ class YoloDetector(Detector):
     :param imgsz: inference size (the long side).
     """
 
-    def __init__(self, weights: Path | str, imgsz: int = 320, conf: float = 0.05, device: str = "cpu"):
-        super().__init__(conf, device)
+    def __init__(self, weights: Path | str, imgsz: int = 320, conf: float = 0.05, device: str = "auto"):
+        super().__init__(conf, resolve_device(device, "torch"))
         ultralytics_offline()
         from ultralytics import YOLO
 
@@ -62,7 +62,7 @@ class YoloDetector(Detector):
         try:
             self.model = YOLO(str(path), task="detect")
             # ultralytics loads some formats lazily: one tiny prediction surfaces a bad file now
-            self.model.predict(np.zeros((64, 64, 3), np.uint8), imgsz=imgsz, device=device, verbose=False)
+            self.model.predict(np.zeros((64, 64, 3), np.uint8), imgsz=imgsz, device=self.device, verbose=False)
         except Exception as e:  # noqa: BLE001 - any load failure means a bad file
             raise DetectorError(f"could not load YOLO weights {path}: {e}") from e
 

@@ -54,12 +54,14 @@ def _env(detector: str, max_steps: int):
     return env
 
 
-def _policy(name: str, seed: int):
-    from harness.policies import make_policy
+def _policy(name: str, seed: int, camera):
+    from harness.policies import ServoPolicy, make_policy
 
     if name not in _POLICIES:
         _POLICIES[name] = make_policy(name, seed=seed)
     p = _POLICIES[name]
+    if isinstance(p, ServoPolicy) and p.camera != camera:  # its dead zones follow the scenario's camera
+        p = _POLICIES[name] = ServoPolicy(camera, a_e=p.a_e, G=p.G, margin=p.margin)
     p.reset(seed)
     return p
 
@@ -90,8 +92,8 @@ def run_episode(job: EpisodeJob) -> dict:
 
     t0 = time.time()
     env = _env(job.detector, job.max_steps)
-    policy = _policy(job.policy, job.seed)
     spec = ScenarioSpec.model_validate_json(job.scenario_json)
+    policy = _policy(job.policy, job.seed, spec.camera)
     obs, info = env.reset(seed=job.seed, options={"scenario": spec})
     logger = None
     if job.log_dir:

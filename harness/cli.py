@@ -66,6 +66,14 @@ def doctor() -> None:
             "(Debian 12: `apt-get install -t bookworm-backports mesa-vulkan-drivers libvulkan1`; "
             "the README's set-up does this as root). With an NVIDIA GPU, check `nvidia-smi`."
         ) from e
+    gpu = "nvidia" in summary.lower()
+    out.print(f"  renders on: [bold]{'the NVIDIA GPU' if gpu else 'the CPU (lavapipe)'}[/]")
+    from detectors.base import resolve_device
+
+    out.print(
+        f"[bold]detectors[/] run on: ONNX models [bold]{resolve_device('auto', 'onnx')}[/], "
+        f"PyTorch models [bold]{resolve_device('auto', 'torch')}[/] (chosen automatically; `device=` overrides)"
+    )
 
 
 # --- scenes ----------------------------------------------------------------------
@@ -228,19 +236,50 @@ def bench(
     detector: str = typer.Option("yolov8n-onnx"),
     workers: int = typer.Option(2, min=1, help="N for the vectorised-env figure"),
     steps: int = typer.Option(200, min=10),
+    profile: bool = typer.Option(False, "--profile", help="env: where a step's time goes, against the floors measured in the same run"),
 ) -> None:
     """Print env steps/s (one process and N workers) and DQN training steps/s."""
     from harness import bench as b
 
+    if what not in ("env", "train", "all"):
+        raise UserError(f"unknown benchmark {what!r}: choose env, train or all")
+    if profile and what in ("env", "all"):
+        _print_profile(b.profile_env_step(detector, steps=max(steps, 100)))
     rows = []
     if what in ("env", "all"):
         rows.append(("env steps/s, 1 process", b.env_steps_per_second(detector, steps)))
         rows.append((f"env steps/s, {workers} worker processes", b.vec_env_steps_per_second(workers, detector, steps)))
     if what in ("train", "all"):
         rows.append(("DQN training steps/s (1 env)", b.train_steps_per_second(max(steps * 5, 1000), detector)))
-    if not rows:
-        raise UserError(f"unknown benchmark {what!r}: choose env, train or all")
     _print_figures("env and training throughput", rows, unit="steps/s")
+
+
+def _print_profile(prof) -> None:
+    out = Console()
+    table = Table(title=f"one env step, by stage ({prof.steps} random-action steps)")
+    table.add_column("stage")
+    table.add_column("ms/step", justify="right")
+    table.add_column("share", justify="right")
+    for name, ms in prof.stages_ms.items():
+        table.add_row(name, f"{ms:.2f}", f"{ms / prof.step_ms:.0%}")
+    table.add_row("[bold]env step[/]", f"[bold]{prof.step_ms:.2f}[/]", "100%")
+    out.print(table)
+    floors = Table(title="floors and frames, measured in this run")
+    floors.add_column("case")
+    floors.add_column("ms", justify="right")
+    for shader, ms in prof.plain_frame_ms.items():
+        floors.add_row(f"plain SAPIEN scene frame, {shader} shader (40 boxes, 320x240)", f"{ms:.2f}")
+    floors.add_row("detector alone on one env frame", f"{prof.detector_alone_ms:.2f}")
+    for name, ms in prof.frame_ms.items():
+        floors.add_row(f"world frame (World.render), {name}", f"{ms:.2f}")
+    out.print(floors)
+    for shader in prof.plain_frame_ms:
+        r = prof.ratio(shader)
+        verdict = "[green]meets[/]" if r <= 1.3 else "[red]misses[/]"
+        out.print(
+            f"env step / (plain {shader}-shader frame + detector) = {prof.step_ms:.1f} / {prof.floor_ms(shader):.1f} = "
+            f"[bold]{r:.2f}[/] ({verdict} the 1.3 target)"
+        )
 
 
 # --- experiment suites ------------------------------------------------------------------

@@ -47,8 +47,8 @@ class ScenarioDistribution:
     speed_levels: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
     decoy_prob: float = 0.0
     initial_zoom: float = 1.0
-    aim_offset_frac: float = 0.35
-    """random aim offset as a fraction of the field of view (0 centres the target)"""
+    aim_offset_frac: float = 0.5
+    """random aim offset as a fraction of half the field of view (0 centres the target)"""
 
     def sample(self, rng: np.random.Generator, camera: CameraSpec) -> ScenarioSpec:
         return random_scenario(

@@ -20,6 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from scenes.camera import PTZCommand
+from scenes.spec import CameraSpec
 
 __all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
@@ -65,18 +66,29 @@ class RandomPolicy:
 class ServoPolicy:
     """Proportional visual servoing: centre first, then zoom to the expected area.
 
+    Its dead zones come from the camera's step sizes: a pan or tilt action moves
+    the view by a fixed fraction of the frame (:meth:`CameraSpec.step_fractions`),
+    so a controller can only centre to within half a step, and a dead zone
+    narrower than that oscillates across the target forever. Likewise it zooms
+    only while one zoom action brings the box area closer to ``a_e`` (in ratio),
+    with the same margin.
+
+    :param camera: the camera it steers (default: :class:`CameraSpec`'s defaults).
     :param a_e: expected box-area ratio (the reward's).
     :param G: the state's area gain.
-    :param dead_zone: offsets smaller than this count as centred.
+    :param margin: dead zones as a fraction of one step (0.5 is the bare minimum).
     """
 
     name = "servo"
 
-    def __init__(self, a_e: float = 0.03, G: float | None = None, dead_zone: float = 0.12, tolerance: float = 0.35):
+    def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6):
+        self.camera = camera or CameraSpec()
         self.a_e = a_e
         self.G = G if G is not None else 1.0 / a_e
-        self.dead_zone = dead_zone
-        self.tolerance = tolerance
+        self.margin = margin
+        step_x, step_y = self.camera.step_fractions()
+        # s_x and s_y span 2 across the frame, so one step is twice the frame fraction
+        self.dead_zone = (margin * 2 * step_x, margin * 2 * step_y)
 
     def reset(self, seed: int | None = None) -> None:
         pass
@@ -85,15 +97,20 @@ class ServoPolicy:
         s_x, s_y, s_a = (float(v) for v in obs[:3])
         if s_a <= 0:  # nothing detected: widen the view
             return int(PTZCommand.ZOOM_OUT)
-        if max(abs(s_x), abs(s_y)) > self.dead_zone:
-            if abs(s_x) >= abs(s_y):
+        dx, dy = abs(s_x) / self.dead_zone[0], abs(s_y) / self.dead_zone[1]
+        if max(dx, dy) > 1.0:
+            if dx >= dy:
                 return int(PTZCommand.RIGHT if s_x > 0 else PTZCommand.LEFT)
             return int(PTZCommand.DOWN if s_y > 0 else PTZCommand.UP)
+        cam = self.camera
+        zoom = float(info.get("zoom", cam.zoom_min)) if info else cam.zoom_min
         a = s_a / self.G
-        if a < self.a_e * (1 - self.tolerance):
+        if zoom < cam.zoom_max and a * cam.zoom_area_factor(zoom) ** self.margin < self.a_e:
             return int(PTZCommand.ZOOM_IN)
-        if a > self.a_e * (1 + 2 * self.tolerance):
-            return int(PTZCommand.ZOOM_OUT)
+        if zoom > cam.zoom_min:
+            z_out = max(zoom - cam.zoom_speed * cam.t_base_s / zoom, cam.zoom_min)
+            if a / cam.zoom_area_factor(z_out) ** self.margin > self.a_e:
+                return int(PTZCommand.ZOOM_OUT)
         return int(PTZCommand.STAY)
 
 

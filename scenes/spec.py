@@ -8,6 +8,7 @@ and YAML and reject bad values with a message that names the field.
 
 from __future__ import annotations
 
+import math
 from typing import Literal, Optional
 
 import numpy as np
@@ -46,21 +47,52 @@ class _Strict(BaseModel):
 
 
 class CameraSpec(_Strict):
-    """The PTZ camera: optics, limits, speeds and where it is mounted."""
+    """The PTZ camera: optics, limits, speeds and where it is mounted.
 
-    width: int = Field(320, ge=32, le=4096, description="image width in pixels")
+    The defaults describe a 1080p, 30x-optical PTZ dome whose detector works on a
+    320x240 sub-stream, parked at its ~4x "home" zoom (15 degrees across) and
+    driven at a tracking speed: one pan or tilt action moves the view by a fifth
+    of the frame at every zoom (see :meth:`step_fractions` and the README's camera
+    table), so a controller can centre a target, and one zoom action near the
+    expected box size changes its area by about a third.
+    """
+
+    width: int = Field(320, ge=32, le=4096, description="image width in pixels (what the detector sees)")
     height: int = Field(240, ge=32, le=4096, description="image height in pixels")
-    base_hfov_deg: float = Field(60.0, gt=1.0, lt=170.0, description="horizontal field of view at zoom 1")
+    base_hfov_deg: float = Field(15.0, gt=1.0, lt=170.0, description="horizontal field of view at zoom 1")
     zoom_min: float = Field(1.0, gt=0.0, description="smallest zoom factor")
-    zoom_max: float = Field(16.0, gt=0.0, description="largest zoom factor")
-    zoom_speed: float = Field(1.5, gt=0.0, description="zoom change, factor units per second")
+    zoom_max: float = Field(10.0, gt=0.0, description="largest zoom factor")
+    zoom_speed: float = Field(2.0, gt=0.0, description="zoom change, factor units per second")
     pan_speed_dps: float = Field(12.0, gt=0.0, description="pan speed in degrees per second")
-    tilt_speed_dps: float = Field(6.0, gt=0.0, description="tilt speed in degrees per second")
+    tilt_speed_dps: float = Field(9.0, gt=0.0, description="tilt speed in degrees per second")
     pan_limits_deg: tuple[float, float] = Field((-170.0, 170.0), description="pan range, degrees (0 looks along +x)")
     tilt_limits_deg: tuple[float, float] = Field((-60.0, 20.0), description="tilt range, degrees (negative looks down)")
-    t_base_s: float = Field(2.0, gt=0.0, description="T_base: an action lasts T_base / zoom seconds")
+    t_base_s: float = Field(0.25, gt=0.0, description="T_base: an action lasts T_base / zoom seconds")
     mount_height_m: float = Field(8.0, gt=0.5, le=100.0, description="height of the camera above the ground")
     mount_xy_m: tuple[float, float] = Field((0.0, 0.0), description="mast position on the ground")
+
+    def base_vfov_deg(self) -> float:
+        """Vertical field of view at zoom 1 (square pixels)."""
+        half = math.tan(math.radians(self.base_hfov_deg) / 2) * self.height / self.width
+        return math.degrees(2 * math.atan(half))
+
+    def step_fractions(self) -> tuple[float, float]:
+        """How far one pan and one tilt action move the view, as fractions of the frame's width and height.
+
+        With ``T_action = T_base / Z`` the fraction is the same at every zoom (small-angle):
+        ``pan_speed * T_base / hfov(1)``. In the state's units (``s_x``, ``s_y`` span 2 across
+        the frame) a step is twice this.
+        """
+        return (
+            self.pan_speed_dps * self.t_base_s / self.base_hfov_deg,
+            self.tilt_speed_dps * self.t_base_s / self.base_vfov_deg(),
+        )
+
+    def zoom_area_factor(self, zoom: float) -> float:
+        """How much one zoom-in action at ``zoom`` multiplies a target's box area (> 1)."""
+        z = min(zoom, self.zoom_max)
+        z_next = min(z + self.zoom_speed * self.t_base_s / z, self.zoom_max)
+        return (z_next / z) ** 2
 
     @model_validator(mode="after")
     def _check_ranges(self) -> "CameraSpec":
@@ -136,7 +168,7 @@ class ScenarioSpec(_Strict):
     initial_pan_deg: Optional[float] = Field(None, description="None: aim at the target with a random offset")
     initial_tilt_deg: Optional[float] = None
     initial_zoom: float = Field(1.0, gt=0.0)
-    aim_offset_frac: float = Field(0.35, ge=0.0, le=3.0, description="random aim offset as a fraction of the field of view")
+    aim_offset_frac: float = Field(0.5, ge=0.0, le=3.0, description="random aim offset as a fraction of half the field of view")
 
     @field_validator("vehicle_color")
     @classmethod

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .atmosphere import Lighting, composite_weather, fog_coefficient, lighting_for
-from .meshes import MeshBatch
+from .static_world import LAMP_POSITIONS as _LAMPS, build_static_world
 from .camera import PTZCamera, PTZCommand, look_at_angles
 from .routes import ROAD_HALF_LENGTH_M, Route, route_for
 from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, ScenarioSpec
@@ -28,11 +29,11 @@ from .vehicles import Model, build_model
 
 __all__ = ["World", "Frame", "GroundTruth", "RenderDeviceError", "render_device_summary"]
 
+#: where World.render's time goes (see World.timings): scene set-up and lights in Python,
+#: SAPIEN's render, reading the pictures back, the sky/weather/sensor composite, ground truth
+_RENDER_STAGES = ("scene_setup", "render", "readback", "composite", "ground_truth")
 _HIDDEN = np.array([0.0, 0.0, -500.0])  # where unused models wait, far below the ground
 _DECOY_POOL = 2  # instances of each decoy kind
-_LAMPS = [(ROUTE_DISTANCES_M["near"] - 6.0, y) for y in (-45.0, -15.0, 15.0, 45.0)] + [
-    (ROUTE_DISTANCES_M["medium"] - 6.0, y) for y in (-45.0, -15.0, 15.0, 45.0)
-]
 
 
 class RenderDeviceError(RuntimeError):
@@ -79,6 +80,11 @@ class _Instance:
     light_materials: list  # (material, role)
     seg_id: int
     corners: np.ndarray  # (8, 3) model-frame bounding box corners
+    render_body: object = None  # disabled while the model is not in the scenario: not drawn at all
+
+    def show(self, visible: bool) -> None:
+        if visible != self.render_body.is_enabled:
+            self.render_body.enable() if visible else self.render_body.disable()
 
 
 class World:
@@ -95,6 +101,7 @@ class World:
         self.spec: ScenarioSpec | None = None
         self.time_s = 0.0
         self.frame_index = 0
+        self.reset_timings()
 
     # --- build once --------------------------------------------------------
     def build(self) -> "World":
@@ -103,6 +110,10 @@ class World:
         import sapien
 
         self._sapien = sapien
+        # SAPIEN's forward "minimal" shader: one colour pass and one position+segmentation
+        # target, 2-3x cheaper on lavapipe than the deferred default with its eight G-buffers.
+        # It must be chosen before the first camera exists and applies process-wide.
+        sapien.render.set_camera_shader_dir("minimal")
         try:
             self.scene = sapien.Scene()
         except RuntimeError as e:  # "failed to find a rendering device"
@@ -120,11 +131,10 @@ class World:
         for name in DECOY_TYPES:
             self._instances[name] = [self._build_instance(name) for _ in range(_DECOY_POOL)]
         self._sun = self.scene.add_directional_light([0.3, 0.3, -1.0], [1.0, 1.0, 1.0], shadow=False)
-        self._lamp_lights = [self.scene.add_point_light([x, y, 7.5], [0, 0, 0]) for x, y in _LAMPS]
-        self._head_lights = [
-            self.scene.add_spot_light([0, 0, -400], [1, 0, 0], math.radians(20), math.radians(35), [0, 0, 0])
-            for _ in range(2)
-        ]
+        # street lamps and headlights exist only while they shine (see _set_night_lights):
+        # a light costs every pixel its loop iteration even at zero colour
+        self._lamp_lights: list = []
+        self._head_lights: list = []
         self._make_camera(self._camera_spec)
         self.ptz = PTZCamera(self._camera_spec)
         return self
@@ -144,57 +154,11 @@ class World:
         self._cam_size = (spec.width, spec.height)
 
     def _build_static(self, rng: np.random.Generator) -> None:
-        """Ground, roads, lane markings, buildings, trees, poles, lamps, cones and the mast, as one mesh."""
-        mb = MeshBatch()
-        self._material("ground", [0.2, 0.28, 0.13], roughness=0.95)
-        self._material("road", [0.11, 0.11, 0.12], roughness=0.7)
-        self._material("paint", [0.85, 0.85, 0.8], roughness=0.6)
-        self._material("bark", [0.25, 0.17, 0.1])
-        self._material("pole", [0.45, 0.42, 0.38])
-        self._material("cone", [0.9, 0.35, 0.05])
-        self._lamp_material = self._material("lamp", [0.9, 0.9, 0.8], emission=[0, 0, 0, 0])
-        # buildings and leaves draw their colours from small palettes: one mesh per colour
-        for i, tone in enumerate(np.linspace(0.35, 0.8, 6)):
-            self._material(f"building{i}", [tone, tone * 0.95, tone * 0.88])
-        for i in range(4):
-            self._material(f"leaf{i}", [0.08 + 0.04 * i, 0.3 + 0.05 * i, 0.08 + 0.02 * i])
-        mb.box("ground", [100, 0, -0.05], [700, 700, 0.05])
-        L = ROAD_HALF_LENGTH_M + 60
-        for x in ROUTE_DISTANCES_M.values():
-            mb.box("road", [x, 0, 0.01], [4.0, L, 0.01])
-            for y in np.arange(-L, L, 9.0):  # dashed centre line
-                mb.box("paint", [x, y, 0.025], [0.08, 1.5, 0.005])
-            for side in (-3.8, 3.8):  # edge lines
-                mb.box("paint", [x + side, 0, 0.025], [0.06, L, 0.005])
-        mb.box("road", [70, -70, 0.012], [70, 3.0, 0.01])  # access road from the mast
-        for _ in range(26):  # a skyline beyond the far road
-            hz = rng.uniform(5, 30)
-            center = [rng.uniform(165, 260), rng.uniform(-260, 260), hz]
-            mb.box(f"building{rng.integers(6)}", center, [rng.uniform(6, 16), rng.uniform(6, 16), hz])
-        for _ in range(10):  # low blocks between the medium and far roads
-            hz = rng.uniform(3, 9)
-            center = [rng.uniform(95, 125), rng.choice([-1, 1]) * rng.uniform(60, 200), hz]
-            mb.box(f"building{rng.integers(6)}", center, [rng.uniform(5, 9), rng.uniform(5, 12), hz])
-        for _ in range(40):  # trees between the roads
-            x = rng.choice([rng.uniform(50, 72), rng.uniform(90, 130), rng.uniform(15, 33)])
-            y, h = rng.uniform(-180, 180), rng.uniform(3, 7)
-            mb.cylinder("bark", [x, y, h / 2], 0.2, h / 2)
-            mb.sphere(f"leaf{rng.integers(4)}", [x, y, h + 1.2], rng.uniform(1.6, 2.8))
-        for x in (ROUTE_DISTANCES_M["medium"] + 6, ROUTE_DISTANCES_M["far"] + 6):  # utility poles
-            for y in np.arange(-165, 166, 30.0):  # offset so none stands right in front of the mast
-                mb.cylinder("pole", [x, y, 4.5], 0.12, 4.5)
-        for x, y in _LAMPS:  # street lamps along the near and medium roads
-            mb.cylinder("pole", [x, y, 3.9], 0.1, 3.9)
-            mb.box("pole", [x + 0.8, y, 7.8], [0.9, 0.08, 0.06])
-            mb.box("lamp", [x + 1.4, y, 7.7], [0.35, 0.18, 0.05])
-        for _ in range(14):  # traffic cones by the roads
-            x = rng.choice(list(ROUTE_DISTANCES_M.values())) - 5.5
-            mb.box("cone", [x, rng.uniform(-120, 120), 0.35], [0.2, 0.2, 0.35])
-        mh = self._camera_spec.mount_height_m
-        mx, my = self._camera_spec.mount_xy_m
-        mb.cylinder("pole", [mx - 0.6, my, mh / 2], 0.18, mh / 2)  # the mast, just behind the camera
-        mb.box("pole", [mx - 0.3, my, mh - 0.2], [0.35, 0.15, 0.1])
-        mb.build(self.scene, self._materials)
+        """The ground, roads, buildings, trees, poles, lamps and the mast (see :mod:`scenes.static_world`)."""
+        static = build_static_world(self.scene, rng, self._camera_spec)
+        self._materials.update(static.materials)
+        self._lamp_material = static.materials["lamp"]
+        self._static = static
 
     def _build_instance(self, name: str) -> _Instance:
         sapien = self._sapien
@@ -231,7 +195,10 @@ class World:
         entity.set_pose(sapien.Pose(_HIDDEN))
         hx, hy = model.length / 2, model.width / 2
         corners = np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, model.height)])
-        return _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners)
+        body = next(c for c in entity.components if isinstance(c, sapien.render.RenderBodyComponent))
+        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, body)
+        inst.show(False)
+        return inst
 
     # --- per episode ---------------------------------------------------------
     def initialize(self, spec: ScenarioSpec) -> Frame:
@@ -249,6 +216,7 @@ class World:
         self.ptz = PTZCamera(cam)
         for insts in self._instances.values():
             for inst in insts:
+                inst.show(False)
                 inst.entity.set_pose(self._sapien.Pose(_HIDDEN))
         self._active: list[tuple[_Instance, Route, bool]] = []
         target = self._instances[spec.vehicle_type][0]
@@ -293,6 +261,7 @@ class World:
     def _place_objects(self) -> None:
         sapien = self._sapien
         for inst, route, _ in self._active:
+            inst.show(True)
             x, y, yaw = route.pose(self.time_s)
             q = _quat_yaw(yaw)
             inst.entity.set_pose(sapien.Pose([x, y, 0.0], q))
@@ -321,11 +290,10 @@ class World:
         d = light.sun_dir if light.sun_altitude_deg > 0 else np.array([0.0, 0.0, -1.0])
         self._sun.entity.set_pose(self._sapien.Pose([0, 0, 0], _quat_from_dir(d)))
         n = light.night
-        # lights stay enabled at zero colour by day: toggling enable()/disable() between
-        # frames crashes SAPIEN 3.0.3's renderer after a few dozen switches
+        self._set_night_lights(n > 0.0)
         for lamp in self._lamp_lights:
             lamp.set_color([60.0 * n, 52.0 * n, 38.0 * n])
-        self._lamp_material.set_emission([1.0, 0.9, 0.7, 3.0 * n])
+        self._lamp_material.set_emission(_glow([1.0, 0.9, 0.7], 3.0 * n))
         target, _, _ = self._active[0]
         x, y, yaw = target.pose_xyyaw
         heads = target.model.headlights
@@ -337,22 +305,45 @@ class World:
         for inst, _, is_target in self._active:
             for mat, role in inst.light_materials:
                 glow = n if is_target else 0.0
-                mat.set_emission([1.0, 0.95, 0.85, 6.0 * glow] if role == "head" else [1.0, 0.05, 0.02, 4.0 * glow])
+                mat.set_emission(_glow([1.0, 0.95, 0.85], 6.0 * glow) if role == "head" else _glow([1.0, 0.05, 0.02], 4.0 * glow))
         return light
+
+    def _set_night_lights(self, on: bool) -> None:
+        """Add the street lamps and the target's headlights at dusk, remove them at dawn."""
+        if on == bool(self._lamp_lights):
+            return
+        scene = self.scene
+        if on:
+            self._lamp_lights = [scene.add_point_light([x, y, 7.5], [0, 0, 0]) for x, y in _LAMPS]
+            self._head_lights = [
+                scene.add_spot_light([0, 0, -400], [1, 0, 0], math.radians(20), math.radians(35), [0, 0, 0])
+                for _ in range(2)
+            ]
+        else:
+            for light in self._lamp_lights + self._head_lights:
+                scene.remove_light(light)
+            self._lamp_lights, self._head_lights = [], []
 
     def render(self) -> Frame:
         """Render the current view with ground truth for every vehicle and decoy in it."""
         assert self.spec is not None, "call initialize() first"
+        clock = time.perf_counter
+        t0 = clock()
         cam, ptz = self._cam, self.ptz
         cam.entity.set_pose(self._sapien.Pose(ptz.position(), ptz.quaternion_wxyz()))
         cam.set_fovy(ptz.vfov_rad(), compute_x=True)
         light = self._apply_lighting()
+        t1 = clock()
         self.scene.update_render()
         cam.take_picture()
+        t2 = clock()
         rgb = cam.get_picture("Color")[..., :3]
-        seg = cam.get_picture("Segmentation")[..., 1]
+        # one int32 target: camera-space position in millimetres (xyz) and the entity id (w)
+        pos_seg = cam.get_picture("PositionSegmentation")
+        seg = pos_seg[..., 3]
         weather = self.spec.weather
-        depth = -cam.get_picture("Position")[..., 2] if weather.fog_density > 0 else None
+        depth = pos_seg[..., 2] * -1e-3 if weather.fog_density > 0 else None
+        t3 = clock()
         h, w = seg.shape
         fy = (h / 2) / math.tan(ptz.vfov_rad() / 2)
         elev = math.radians(ptz.state.tilt_deg) + np.arctan((h / 2 - np.arange(h) - 0.5) / fy)
@@ -360,8 +351,17 @@ class World:
         out = composite_weather(rgb, seg == 0, depth, elev, light, weather, prng)
         self.frame_index += 1
         frame = Frame((out * 255 + 0.5).astype(np.uint8), [], self.time_s, self.hour)
+        t4 = clock()
         frame.objects = self._ground_truth(seg)
+        t5 = clock()
+        for stage, dt in zip(_RENDER_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+            self.timings[stage] += dt
+        self.timings["frames"] += 1
         return frame
+
+    def reset_timings(self) -> None:
+        """Zero :attr:`timings`: seconds spent per render stage since the last reset, and a frame count."""
+        self.timings = dict.fromkeys((*_RENDER_STAGES, "frames"), 0.0)
 
     def _ground_truth(self, seg: np.ndarray) -> list[GroundTruth]:
         h, w = seg.shape
@@ -400,6 +400,11 @@ class World:
 
     def close(self) -> None:
         self.scene = None
+
+
+def _glow(rgb, strength: float) -> list[float]:
+    """An emission colour for the minimal shader, which adds emission rgb as-is (alpha unused)."""
+    return [c * strength for c in rgb] + [1.0]
 
 
 def _quat_yaw(yaw: float) -> list[float]:

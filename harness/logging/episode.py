@@ -125,7 +125,7 @@ class EpisodeLogger:
     :param mcap_chunk_size: the largest MCAP chunk in bytes.
     :param mcap_compression: ``zstd``, ``lz4`` or ``none``.
     :param rrd_flush_tick_s: the Rerun SDK's own flush interval in seconds.
-    :param base_hfov_deg: the camera's field of view at zoom 1 (default: the scenario's camera, else 60).
+    :param base_hfov_deg: the camera's field of view at zoom 1 (default: the scenario's camera, else the default camera's).
     :param action_names: names of the actions, by index.
     """
 
@@ -165,7 +165,10 @@ class EpisodeLogger:
         else:  # a ScenarioSpec or a dict: accepted too
             self.scenario = _jsonable(scenario_json)
         if base_hfov_deg is None:
-            base_hfov_deg = float(((self.scenario or {}).get("camera") or {}).get("base_hfov_deg", 60.0))
+            from scenes.spec import CameraSpec
+
+            camera = (self.scenario or {}).get("camera") or {}
+            base_hfov_deg = float(camera.get("base_hfov_deg", CameraSpec().base_hfov_deg))
         self.partial_paths = {f: p for f, p in episode_paths(self.out_dir, episode_id, partial=True).items() if f in self.formats}
         self.paths = {f: p for f, p in episode_paths(self.out_dir, episode_id).items() if f in self.formats}
         self._mcap = self._rrd = None

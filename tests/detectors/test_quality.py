@@ -6,7 +6,11 @@ import pytest
 from detectors.base import VEHICLE
 from detectors.registry import WEIGHTS_DIR, make_detector
 from scenes.camera import look_at_angles
-from scenes.spec import DecoySpec, ScenarioSpec
+from scenes.spec import CameraSpec, DecoySpec, ScenarioSpec
+
+#: a wide-angle camera (60 degrees across at zoom 1): the only way to see vehicles smaller than the
+#: default camera ever shows them, for the confidence-vs-size test
+WIDE = CameraSpec(base_hfov_deg=60.0, zoom_max=16.0)
 
 SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn-onnx", "frcnn.onnx")) if (WEIGHTS_DIR / w).is_file()]
 
@@ -23,13 +27,13 @@ def _vehicle_conf(det, frame):
 
 @pytest.fixture(scope="module")
 def daylight_views(world):
-    """Far targets seen small (zoom 1) and medium-route targets zoomed so the box is 48+ px tall."""
+    """Far targets seen small (wide-angle camera) and medium-route targets zoomed so the box is 48+ px tall."""
     small, large = [], []
     for i, vt in enumerate(["sedan", "suv", "van", "pickup", "sports", "truck"]):
         base = dict(seed=9000 + i, hour=10.0 + i, route="far", vehicle_type=vt, aim_offset_frac=0.0,
                     vehicle_color=[(0.7, 0.1, 0.1), (0.1, 0.2, 0.6), (0.85, 0.85, 0.85), (0.1, 0.4, 0.1), (0.9, 0.6, 0.05), (0.3, 0.3, 0.3)][i])
-        small.append(world.initialize(ScenarioSpec(**base, initial_zoom=1.0)))
-        big = world.initialize(ScenarioSpec(**{**base, "route": "medium"}, initial_zoom=14.0 if vt != "truck" else 5.0))
+        small.append(world.initialize(ScenarioSpec(**base, initial_zoom=1.0, camera=WIDE)))
+        big = world.initialize(ScenarioSpec(**{**base, "route": "medium"}, initial_zoom=3.5 if vt != "truck" else 1.25))
         assert big.target.box[3] - big.target.box[1] >= 48
         large.append(big)
     return small, large
@@ -57,8 +61,8 @@ def test_large_decoys_are_not_called_vehicle(world, name, kind):
     det = make_detector(name)
     pan, tilt = look_at_angles(world.ptz.position(), [41.8, 0.0, 0.9])
     scores = []
-    for i, zoom in enumerate((3.0, 4.0)):
-        spec = ScenarioSpec(seed=9100 + i, hour=11.0, route="near", along_m=90.0, initial_zoom=zoom,
+    for i, zoom in enumerate((3.0, 4.0)):  # the wide camera: the decoy 40 m away fills a fifth of the frame
+        spec = ScenarioSpec(seed=9100 + i, hour=11.0, route="near", along_m=90.0, initial_zoom=zoom, camera=WIDE,
                             decoys=[DecoySpec(kind=kind, route="near", along_m=0.0)], initial_pan_deg=pan, initial_tilt_deg=tilt)
         f = world.initialize(spec)
         decoy = next(o for o in f.objects if o.cls == "decoy")

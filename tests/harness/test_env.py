@@ -5,7 +5,7 @@ import pytest
 import harness  # noqa: F401 - registers the envs
 from detectors.base import DetectorError
 from harness.env import PTZEnv, state_from_detections
-from detectors.base import Detections
+from detectors.base import Detections, Detector
 from scenes.spec import ScenarioSpec
 
 
@@ -60,9 +60,21 @@ def test_truncation_and_end_reason():
     assert trunc and not term and info["end_reason"] == "truncated"
 
 
+class _SureDetector(Detector):
+    """Always one centred vehicle box at a fixed score: env logic without trained weights."""
+
+    def __init__(self, score: float):
+        super().__init__()
+        self.score = score
+
+    def _detect_batch(self, frames):
+        h, w = frames[0].shape[:2]
+        return [Detections([[w * 0.4, h * 0.4, w * 0.6, h * 0.6]], [self.score], [0]) for _ in frames]
+
+
 def test_success_ends_early_with_bonus():
-    e = PTZEnv()
-    spec = ScenarioSpec(route="near", hour=12.0, vehicle_type="sedan", initial_zoom=6.0, aim_offset_frac=0.0)
+    e = PTZEnv(detector=_SureDetector(0.95))
+    spec = ScenarioSpec(route="near", hour=12.0, vehicle_type="sedan", aim_offset_frac=0.0)
     obs, info = e.reset(seed=0, options={"scenario": spec})
     assert info["confidence"] > 0.9
     total = 0.0

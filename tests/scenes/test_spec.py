@@ -1,3 +1,5 @@
+import math
+
 import pytest
 from pydantic import ValidationError
 
@@ -62,3 +64,28 @@ def test_field_of_view_shrinks_with_zoom():
     f1 = cam.hfov_rad()
     cam.reset(0, 0, 4.0)
     assert np.tan(cam.hfov_rad() / 2) == pytest.approx(np.tan(f1 / 2) / 4)
+
+
+def test_one_action_moves_the_view_by_the_same_fraction_at_every_zoom():
+    """T_action = T_base / Z: a pan or tilt step is a fixed share of the frame, at most a quarter of it."""
+    cam = CameraSpec()
+    fx, fy = cam.step_fractions()
+    assert 0.05 <= fx <= 0.25 and 0.05 <= fy <= 0.25
+    for zoom in (1.0, 2.5, 8.0):
+        ptz = PTZCamera(cam)
+        ptz.reset(0.0, -10.0, zoom)
+        hfov, vfov = math.degrees(ptz.hfov_rad()), math.degrees(ptz.vfov_rad())
+        ptz.apply(PTZCommand.LEFT, ptz.action_duration())
+        ptz.apply(PTZCommand.UP, ptz.action_duration())
+        assert ptz.state.pan_deg / hfov == pytest.approx(fx, rel=0.02)
+        assert (ptz.state.tilt_deg + 10.0) / vfov == pytest.approx(fy, rel=0.02)
+
+
+def test_zoom_area_factor_matches_one_zoom_in():
+    cam = CameraSpec()
+    for zoom in (1.0, 2.0, 4.0, 9.9):
+        ptz = PTZCamera(cam)
+        ptz.reset(0.0, 0.0, zoom)
+        ptz.apply(PTZCommand.ZOOM_IN, ptz.action_duration())
+        assert cam.zoom_area_factor(zoom) == pytest.approx((ptz.state.zoom / zoom) ** 2)
+    assert cam.zoom_area_factor(1.0) > cam.zoom_area_factor(4.0) > 1.0

@@ -20,14 +20,14 @@ def test_same_seed_same_frame(world):
     assert not np.array_equal(a, other)
 
 
-def test_zoom_8x_grows_box_about_64_fold(world):
+def test_zoom_4x_grows_box_about_16_fold(world):
     areas = {}
-    for z in (1.0, 8.0):
-        f = world.initialize(centred(route="medium", vehicle_type="suv", initial_zoom=z))
+    for z in (1.0, 4.0):
+        f = world.initialize(centred(route="far", vehicle_type="suv", initial_zoom=z))
         x0, y0, x1, y1 = f.target.box
         areas[z] = (x1 - x0) * (y1 - y0)
-    ratio = areas[8.0] / areas[1.0]
-    assert 64 * 0.75 <= ratio <= 64 * 1.25, ratio
+    ratio = areas[4.0] / areas[1.0]
+    assert 16 * 0.75 <= ratio <= 16 * 1.25, ratio
 
 
 def test_night_darker_than_noon(world):
@@ -44,7 +44,7 @@ def _contrast(frame, box):
 
 def test_fog_lowers_far_contrast_more_than_near(world):
     ratios = {}
-    for route, zoom in (("near", 2.0), ("far", 7.0)):  # similar pixel size, different distance
+    for route, zoom in (("near", 1.0), ("far", 3.5)):  # similar pixel size, different distance
         clear = world.initialize(centred(route=route, initial_zoom=zoom, vehicle_color=(0.9, 0.9, 0.9)))
         fog = world.initialize(centred(route=route, initial_zoom=zoom, vehicle_color=(0.9, 0.9, 0.9),
                                        weather=WeatherSpec.preset("fog"), weather_name="fog"))
@@ -54,7 +54,7 @@ def test_fog_lowers_far_contrast_more_than_near(world):
 
 @pytest.mark.parametrize("name", VEHICLE_TYPES)
 def test_every_vehicle_type_has_a_box(world, name):
-    f = world.initialize(centred(route="near", vehicle_type=name, initial_zoom=2.0))
+    f = world.initialize(centred(route="near", vehicle_type=name, initial_zoom=1.0))
     t = f.target
     assert t is not None and t.cls == "vehicle" and t.name == name
     assert t.box[2] > t.box[0] and t.box[3] > t.box[1] and t.pixels > 50
@@ -75,16 +75,16 @@ def test_vehicles_move_in_simulated_time(world):
     y0 = world._active[0][0].pose_xyyaw[1]
     dt = sum(world.step(6) for _ in range(3))
     y1 = world._active[0][0].pose_xyyaw[1]
-    assert dt == pytest.approx(6.0)  # 3 stays of T_base / 1 at zoom 1
-    assert y1 - y0 == pytest.approx(12.5 * 6.0)
+    assert dt == pytest.approx(3 * spec.camera.t_base_s)  # 3 stays of T_base / 1 at zoom 1
+    assert y1 - y0 == pytest.approx(12.5 * dt)
 
 
 def test_time_flow_runs_into_night(world):
-    spec = centred(hour=17.0, time_flow=1800.0)  # half an hour of sky per simulated second
+    spec = centred(hour=17.5, time_flow=3600.0)  # an hour of sky per simulated second
     first = world.initialize(spec).rgb.mean()
-    for _ in range(4):
+    for _ in range(8):
         world.step(6)
-    assert world.hour == pytest.approx(17.0 + 4 * 2.0 * 1800 / 3600)
+    assert world.hour == pytest.approx(17.5 + 8 * spec.camera.t_base_s)
     assert world.render().rgb.mean() < first
 
 
