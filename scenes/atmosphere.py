@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -97,52 +98,85 @@ def composite_weather(
     light: Lighting,
     weather: WeatherSpec,
     rng: np.random.Generator,
+    shade: np.ndarray | None = None,
 ) -> np.ndarray:
     """Sky, fog and precipitation over a rendered frame.
 
-    :param rgb: float sRGB frame (H, W, 3) in [0, 1].
+    Works on colour planes (3, H, W): per-pixel factors then broadcast over the
+    leading axis, which numpy does ~5x faster than over a trailing axis of 3.
+
+    :param rgb: float sRGB frame (H, W, 3 or 4) in [0, 1]; not modified.
     :param sky_mask: True where nothing was drawn.
     :param depth: distance along the view axis per pixel (metres) or None without fog.
     :param view_elevation: per-row elevation of the view ray (radians), for the sky gradient.
     :param rng: generator for precipitation particles.
-    :returns: float sRGB frame in [0, 1].
+    :param shade: optional per-pixel factor (H, W) applied before the fog (e.g. shadows).
+    :returns: uint8 sRGB frame (H, W, 3).
     """
-    h, w, _ = rgb.shape
     t = np.clip(view_elevation / math.radians(35.0), 0.0, 1.0)[:, None]
     sky_rows = (light.sky_horizon[None, :] * (1 - t) + light.sky_zenith[None, :] * t).astype(np.float32)
-    out = np.array(rgb, dtype=np.float32)  # a copy: SAPIEN's buffer stays untouched
-    rows = np.nonzero(sky_mask)[0]
-    out[sky_mask] = sky_rows[rows]
+    out = np.ascontiguousarray(rgb[..., :3].transpose(2, 0, 1), dtype=np.float32)  # a copy
+    for c in range(3):
+        np.copyto(out[c], np.broadcast_to(sky_rows[:, c : c + 1], sky_mask.shape), where=sky_mask)
+    if shade is not None:
+        out *= shade[None]
     k = fog_coefficient(weather)
     if k > 0 and depth is not None:
         d = np.maximum(depth - weather.fog_distance_m, 0.0)
         d[sky_mask] = 1e4
-        f = (1.0 - np.exp(-k * d)).astype(np.float32)[..., None]
-        out *= 1 - f
-        out += light.fog_color.astype(np.float32)[None, None, :] * f
+        f = (1.0 - np.exp(-k * d)).astype(np.float32)
+        clear = 1.0 - f
+        for c in range(3):
+            out[c] *= clear
+            out[c] += np.float32(light.fog_color[c]) * f
     if weather.precipitation > 0:
-        out = _precipitation(out, weather, light, rng)
-    return np.clip(out, 0.0, 1.0)
+        _precipitation(out, weather, light, rng)
+    np.clip(out, 0.0, 1.0, out=out)
+    out *= 255.0
+    out += 0.5
+    return cv2.merge(list(out.astype(np.uint8)))
 
 
-def _precipitation(img: np.ndarray, weather: WeatherSpec, light: Lighting, rng: np.random.Generator) -> np.ndarray:
-    h, w, _ = img.shape
+_PRECIPITATION_BANK = 8  # pre-drawn particle layers per (kind, intensity, frame size)
+
+
+@lru_cache(maxsize=16)
+def _precipitation_bank(kind: str, intensity: int, h: int, w: int) -> np.ndarray:
+    """``_PRECIPITATION_BANK`` particle layers (alpha 0-1, float32), drawn once from a fixed seed.
+
+    Drawing a few hundred anti-aliased streaks or flakes with OpenCV costs ~3 ms a frame;
+    picking and shifting a pre-drawn layer costs a tenth of that and looks the same.
+    """
+    rng = np.random.default_rng([intensity, 0 if kind == "rain" else 1, h, w])
     scale = (h * w) / (320 * 240)
-    n = int(weather.precipitation * 3.0 * scale)
-    layer = np.zeros((h, w), np.float32)
-    xs = rng.uniform(0, w, n)
-    ys = rng.uniform(0, h, n)
-    if weather.precipitation_kind == "rain":
-        length = rng.uniform(0.03, 0.07, n) * h
-        for x, y, L in zip(xs, ys, length):
-            cv2.line(layer, (int(x), int(y)), (int(x - 0.15 * L), int(y + L)), 1.0, 1, cv2.LINE_AA)
-        strength, tint = 0.35, np.array([0.8, 0.82, 0.86])
-    else:
-        radius = rng.uniform(0.6, 1.8, n) * max(1.0, h / 240)
-        for x, y, r in zip(xs, ys, radius):
-            cv2.circle(layer, (int(x), int(y)), max(1, int(round(r))), 1.0, -1, cv2.LINE_AA)
-        strength, tint = 0.8, np.array([0.95, 0.95, 0.97])
+    n = int(intensity * 3.0 * scale)
+    bank = np.zeros((_PRECIPITATION_BANK, h, w), np.float32)
+    for layer in bank:
+        xs = rng.uniform(0, w, n)
+        ys = rng.uniform(0, h, n)
+        if kind == "rain":
+            length = rng.uniform(0.03, 0.07, n) * h
+            for x, y, L in zip(xs, ys, length):
+                cv2.line(layer, (int(x), int(y)), (int(x - 0.15 * L), int(y + L)), 1.0, 1, cv2.LINE_AA)
+        else:
+            radius = rng.uniform(0.6, 1.8, n) * max(1.0, h / 240)
+            for x, y, r in zip(xs, ys, radius):
+                cv2.circle(layer, (int(x), int(y)), max(1, int(round(r))), 1.0, -1, cv2.LINE_AA)
+    return bank
+
+
+def _precipitation(planes: np.ndarray, weather: WeatherSpec, light: Lighting, rng: np.random.Generator) -> None:
+    """Rain streaks or snowflakes over colour planes (3, H, W), in place."""
+    _, h, w = planes.shape
+    kind = weather.precipitation_kind
+    bank = _precipitation_bank(kind, int(round(weather.precipitation)), h, w)
+    # a seeded pick and a toroidal shift of a pre-drawn layer: fresh particles every frame
+    layer = np.roll(bank[rng.integers(len(bank))], (int(rng.integers(h)), int(rng.integers(w))), axis=(0, 1))
+    strength, tint = (0.35, (0.8, 0.82, 0.86)) if kind == "rain" else (0.8, (0.95, 0.95, 0.97))
     brightness = 0.25 + 0.75 * (1.0 - light.night)
-    alpha = (layer * strength)[..., None]
+    alpha = layer * np.float32(strength)
     dim = 1.0 - 0.15 * weather.precipitation / 100.0  # heavy precipitation dims the scene
-    return img * dim * (1 - alpha) + tint[None, None, :] * brightness * alpha
+    keep = (1.0 - alpha) * np.float32(dim)
+    for c in range(3):
+        planes[c] *= keep
+        planes[c] += np.float32(tint[c] * brightness) * alpha

@@ -32,6 +32,7 @@ __all__ = ["World", "Frame", "GroundTruth", "RenderDeviceError", "render_device_
 #: where World.render's time goes (see World.timings): scene set-up and lights in Python,
 #: SAPIEN's render, reading the pictures back, the sky/weather/sensor composite, ground truth
 _RENDER_STAGES = ("scene_setup", "render", "readback", "composite", "ground_truth")
+_LAMP_LIGHT_POOL = 3  # point lights that follow the view at night (see World._lamps_in_view)
 _HIDDEN = np.array([0.0, 0.0, -500.0])  # where unused models wait, far below the ground
 _DECOY_POOL = 2  # instances of each decoy kind
 
@@ -291,8 +292,10 @@ class World:
         self._sun.entity.set_pose(self._sapien.Pose([0, 0, 0], _quat_from_dir(d)))
         n = light.night
         self._set_night_lights(n > 0.0)
-        for lamp in self._lamp_lights:
-            lamp.set_color([60.0 * n, 52.0 * n, 38.0 * n])
+        if self._lamp_lights:
+            for lamp, (x, y) in zip(self._lamp_lights, self._lamps_in_view()):
+                lamp.entity.set_pose(self._sapien.Pose([x, y, 7.5]))
+                lamp.set_color([60.0 * n, 52.0 * n, 38.0 * n])
         self._lamp_material.set_emission(_glow([1.0, 0.9, 0.7], 3.0 * n))
         target, _, _ = self._active[0]
         x, y, yaw = target.pose_xyyaw
@@ -309,12 +312,12 @@ class World:
         return light
 
     def _set_night_lights(self, on: bool) -> None:
-        """Add the street lamps and the target's headlights at dusk, remove them at dawn."""
+        """Add the lamp-light pool and the target's headlights at dusk, remove them at dawn."""
         if on == bool(self._lamp_lights):
             return
         scene = self.scene
         if on:
-            self._lamp_lights = [scene.add_point_light([x, y, 7.5], [0, 0, 0]) for x, y in _LAMPS]
+            self._lamp_lights = [scene.add_point_light([0, 0, -400], [0, 0, 0]) for _ in range(_LAMP_LIGHT_POOL)]
             self._head_lights = [
                 scene.add_spot_light([0, 0, -400], [1, 0, 0], math.radians(20), math.radians(35), [0, 0, 0])
                 for _ in range(2)
@@ -323,6 +326,22 @@ class World:
             for light in self._lamp_lights + self._head_lights:
                 scene.remove_light(light)
             self._lamp_lights, self._head_lights = [], []
+
+    def _lamps_in_view(self) -> np.ndarray:
+        """The street lamps nearest the point where the view's axis meets the ground, nearest first.
+
+        Every light costs every pixel its loop iteration in the shader, so only the few
+        lamps whose light can reach the (narrow) view are lit; every lamp head still glows.
+        """
+        st = self.ptz.state
+        eye = self.ptz.position()
+        down = math.tan(math.radians(-st.tilt_deg)) if st.tilt_deg < -0.5 else 0.0
+        reach = min(eye[2] / down, 300.0) if down > 0 else 300.0
+        pan = math.radians(st.pan_deg)
+        aim = eye[:2] + reach * np.array([math.cos(pan), math.sin(pan)])
+        lamps = np.asarray(_LAMPS)
+        order = np.argsort(np.linalg.norm(lamps - aim, axis=1), kind="stable")
+        return lamps[order[: len(self._lamp_lights)]]
 
     def render(self) -> Frame:
         """Render the current view with ground truth for every vehicle and decoy in it."""
@@ -337,7 +356,7 @@ class World:
         self.scene.update_render()
         cam.take_picture()
         t2 = clock()
-        rgb = cam.get_picture("Color")[..., :3]
+        rgb = cam.get_picture("Color")  # float RGBA
         # one int32 target: camera-space position in millimetres (xyz) and the entity id (w)
         pos_seg = cam.get_picture("PositionSegmentation")
         seg = pos_seg[..., 3]
@@ -350,7 +369,7 @@ class World:
         prng = np.random.default_rng([self.spec.seed, self.frame_index])
         out = composite_weather(rgb, seg == 0, depth, elev, light, weather, prng)
         self.frame_index += 1
-        frame = Frame((out * 255 + 0.5).astype(np.uint8), [], self.time_s, self.hour)
+        frame = Frame(out, [], self.time_s, self.hour)
         t4 = clock()
         frame.objects = self._ground_truth(seg)
         t5 = clock()
