@@ -59,13 +59,13 @@ def contact_sheet(out: Path, world: World | None = None, width: int = 320, heigh
             rows.append(np.hstack(tiles[i : i + cols]))
 
     sheet_w = width * cols
-    rows.append(_row_title(sheet_w, "Time of day (rows) x weather preset (columns): sedan on the near road, zoom 2"))
+    rows.append(_row_title(sheet_w, "Time of day (rows) x weather preset (columns): sedan on the medium road, zoom 1"))
     tiles = []
     for hour in _HOURS:
         for weather in _WEATHERS:
             spec = ScenarioSpec.with_weather(
-                weather, seed=3, hour=hour, route="near", vehicle_type="sedan", vehicle_color=(0.1, 0.25, 0.7),
-                initial_zoom=2.0, aim_offset_frac=0.0, camera=cam,
+                weather, seed=3, hour=hour, route="medium", vehicle_type="sedan", vehicle_color=(0.1, 0.25, 0.7),
+                initial_zoom=1.0, aim_offset_frac=0.0, camera=cam,
             )
             f = world.initialize(spec)
             tiles.append(_label(f.rgb[..., ::-1], f"{hour:04.1f} h  {weather}"))
@@ -74,20 +74,20 @@ def contact_sheet(out: Path, world: World | None = None, width: int = 320, heigh
     tiles = []
     palette = [(0.75, 0.08, 0.06), (0.05, 0.15, 0.6), (0.85, 0.85, 0.85), (0.08, 0.4, 0.12), (0.9, 0.6, 0.05), (0.3, 0.3, 0.32), (0.6, 0.1, 0.6)]
     for i, name in enumerate(VEHICLE_TYPES):
-        spec = ScenarioSpec(seed=i, hour=11.0, route="near", vehicle_type=name, vehicle_color=palette[i], initial_zoom=4.0 if name not in ("bus", "truck") else 2.2, aim_offset_frac=0.0, camera=cam)
+        spec = ScenarioSpec(seed=i, hour=11.0, route="near", vehicle_type=name, vehicle_color=palette[i], initial_zoom=1.6 if name not in ("bus", "truck") else 1.0, aim_offset_frac=0.0, camera=cam)
         f = world.initialize(spec)
         tiles.append(_label(_draw_boxes(f.rgb[..., ::-1], f), name))
     pan, tilt = look_at_angles(PTZCamera(cam).position(), [ROUTE_DISTANCES_M['near'] + 1.8, 0.0, 0.9])
     for kind in DECOY_TYPES:
         # the decoy stands where the (hidden-away) target would be looked at
         spec = ScenarioSpec(seed=9, hour=11.0, route="near", along_m=60.0, decoys=[DecoySpec(kind=kind, route="near", along_m=0.0)],
-                            initial_zoom=4.0, initial_pan_deg=pan, initial_tilt_deg=tilt, camera=cam)
+                            initial_zoom=1.6, initial_pan_deg=pan, initial_tilt_deg=tilt, camera=cam)
         f = world.initialize(spec)
         tiles.append(_label(_draw_boxes(f.rgb[..., ::-1], f), f"decoy: {kind}"))
     grid(tiles)
-    rows.append(_row_title(sheet_w, "Zoom series of one far target (140 m, noon): 1x, 2x, 4x, 8x, 16x"))
+    rows.append(_row_title(sheet_w, "Zoom series of one far target (140 m, noon): 1x, 2x, 4x, 7x, 10x"))
     tiles = []
-    for z in (1.0, 2.0, 4.0, 8.0, 16.0):
+    for z in (1.0, 2.0, 4.0, 7.0, 10.0):
         spec = ScenarioSpec(seed=1, hour=12.0, route="far", vehicle_type="suv", vehicle_color=(0.85, 0.85, 0.85), initial_zoom=z, aim_offset_frac=0.0, camera=cam)
         f = world.initialize(spec)
         t = f.target

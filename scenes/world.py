@@ -151,7 +151,7 @@ class World:
     def _make_camera(self, spec: CameraSpec) -> None:
         if getattr(self, "_cam", None) is not None:
             self.scene.remove_camera(self._cam)
-        self._cam = self.scene.add_camera("ptz", spec.width, spec.height, 1.0, 0.3, 3000.0)
+        self._cam = self.scene.add_camera("ptz", spec.width, spec.height, 1.0, 1.0, 3000.0)  # near 1 m: depth precision at 140 m
         self._cam_size = (spec.width, spec.height)
 
     def _build_static(self, rng: np.random.Generator) -> None:
@@ -164,40 +164,41 @@ class World:
     def _build_instance(self, name: str) -> _Instance:
         sapien = self._sapien
         model = build_model(name)
-        b = self.scene.create_actor_builder()
-        body_materials, light_materials = [], []
+        decoy = model.is_decoy
+        # (colour, roughness, metallic); "body" and the lamps get their own materials below
         fixed = {
-            "glass": ([0.05, 0.07, 0.09], 0.1, 0.3),
-            "tire": ([0.03, 0.03, 0.03], 0.9, 0.0),
-            "rim": ([0.6, 0.6, 0.62], 0.3, 0.8),
-            "trim": ([0.78, 0.78, 0.78], 0.5, 0.2),
+            "glass": ([0.02, 0.025, 0.03], 0.08, 0.0),
+            "tire": ([0.025, 0.025, 0.025], 0.85, 0.0),
+            "rim": ([0.62, 0.63, 0.65], 0.3, 0.75),
+            "trim": ([0.78, 0.78, 0.78], 0.45, 0.2),
             "board": ([0.88, 0.86, 0.8], 0.9, 0.0),
             "stake": ([0.4, 0.3, 0.2], 0.9, 0.0),
-            "print_dark": ([0.06, 0.06, 0.07], 0.9, 0.0),
+            "print_dark": ([0.05, 0.05, 0.055], 0.75, 0.0),
         }
-        cyl_rot = _quat_x_to_y()
-        for part in model.parts:
-            if part.role == "body":
-                mat = self._material("", [0.5, 0.5, 0.5], roughness=0.35 if not model.is_decoy else 0.9, metallic=0.3 if not model.is_decoy else 0.0)
+        body_materials, light_materials = [], []
+        # one triangle mesh (one draw call) per role; SAPIEN culls back faces, the meshes wind outwards
+        render_body = sapien.render.RenderBodyComponent()
+        for role, (v, n, uv, t) in model.meshes().items():
+            if role == "body":
+                # car paint: a clear-coated, slightly metallic finish; the decoys are matte paint on wood
+                mat = self._material("", [0.5, 0.5, 0.5], roughness=0.9 if decoy else 0.28, metallic=0.0 if decoy else 0.3)
                 body_materials.append(mat)
-            elif part.role in ("head", "tail"):
-                base = [0.9, 0.9, 0.85] if part.role == "head" else [0.6, 0.05, 0.05]
-                mat = self._material("", base, roughness=0.2)
-                light_materials.append((mat, part.role))
+            elif role in ("head", "tail"):
+                base = [0.9, 0.9, 0.85] if role == "head" else [0.6, 0.05, 0.05]
+                mat = self._material("", base, roughness=0.15)
+                light_materials.append((mat, role))
             else:
-                color, rough, metal = fixed[part.role]
+                color, rough, metal = fixed[role]
                 mat = self._material("", color, roughness=rough, metallic=metal)
-            if part.shape == "box":
-                b.add_box_visual(sapien.Pose(part.pos), part.size, mat)
-            else:
-                r, half = part.size
-                b.add_cylinder_visual(sapien.Pose(part.pos, cyl_rot), r, half, mat)
-        entity = b.build_kinematic(name=name)
+            render_body.attach(sapien.render.RenderShapeTriangleMesh(v, t, n, uv, mat))
+        entity = sapien.Entity()
+        entity.set_name(name)
+        entity.add_component(render_body)
+        self.scene.add_entity(entity)
         entity.set_pose(sapien.Pose(_HIDDEN))
         hx, hy = model.length / 2, model.width / 2
         corners = np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, model.height)])
-        body = next(c for c in entity.components if isinstance(c, sapien.render.RenderBodyComponent))
-        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, body)
+        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body)
         inst.show(False)
         return inst
 
@@ -428,10 +429,6 @@ def _glow(rgb, strength: float) -> list[float]:
 
 def _quat_yaw(yaw: float) -> list[float]:
     return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-
-
-def _quat_x_to_y() -> list[float]:
-    return [math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)]
 
 
 def _quat_from_dir(d: np.ndarray) -> list[float]:
