@@ -24,6 +24,7 @@ from .atmosphere import Lighting, composite_weather, fog_coefficient, lighting_f
 from .static_world import LAMP_POSITIONS as _LAMPS, build_static_world
 from .camera import PTZCamera, PTZCommand, look_at_angles
 from .routes import ROAD_HALF_LENGTH_M, Route, route_for
+from .sky import sky_faces
 from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, ScenarioSpec
 from .vehicles import Model, build_model
 
@@ -32,6 +33,7 @@ __all__ = ["World", "Frame", "GroundTruth", "RenderDeviceError", "render_device_
 #: where World.render's time goes (see World.timings): scene set-up and lights in Python,
 #: SAPIEN's render, reading the pictures back, the sky/weather/sensor composite, ground truth
 _RENDER_STAGES = ("scene_setup", "render", "readback", "composite", "ground_truth")
+_AMBIENT_WITH_SKY = 0.55  # share of the flat ambient light kept beside the sky's image-based light
 _LAMP_LIGHT_POOL = 3  # point lights that follow the view at night (see World._lamps_in_view)
 _HIDDEN = np.array([0.0, 0.0, -500.0])  # where unused models wait, far below the ground
 _DECOY_POOL = 2  # instances of each decoy kind
@@ -136,6 +138,8 @@ class World:
         # a light costs every pixel its loop iteration even at zero colour
         self._lamp_lights: list = []
         self._head_lights: list = []
+        self._sky_maps: dict = {}  # lighting key -> RenderCubemap, built on first use
+        self._sky_key = None
         self._make_camera(self._camera_spec)
         self.ptz = PTZCamera(self._camera_spec)
         return self
@@ -287,7 +291,9 @@ class World:
     def _apply_lighting(self) -> Lighting:
         assert self.spec is not None
         light = lighting_for(self.hour, self.spec.weather)
-        self.scene.set_ambient_light(light.ambient.tolist())
+        self._set_sky(light)
+        # the sky map's image-based light now brings part of what the flat ambient term did
+        self.scene.set_ambient_light((light.ambient * _AMBIENT_WITH_SKY).tolist())
         self._sun.set_color(light.sun_color.tolist())
         d = light.sun_dir if light.sun_altitude_deg > 0 else np.array([0.0, 0.0, -1.0])
         self._sun.entity.set_pose(self._sapien.Pose([0, 0, 0], _quat_from_dir(d)))
@@ -311,6 +317,29 @@ class World:
                 glow = n if is_target else 0.0
                 mat.set_emission(_glow([1.0, 0.95, 0.85], 6.0 * glow) if role == "head" else _glow([1.0, 0.05, 0.02], 4.0 * glow))
         return light
+
+    def _set_sky(self, light: Lighting) -> None:
+        """Use the sky cubemap of this lighting for image-based light (cached: a few per episode)."""
+        key = tuple(np.round(np.concatenate([light.sky_zenith, light.sky_horizon]), 2))
+        if key == self._sky_key:
+            return
+        cubemap = self._sky_maps.get(key)
+        if cubemap is None:
+            import tempfile
+
+            import cv2
+
+            folder = getattr(self, "_sky_dir", None) or tempfile.mkdtemp(prefix="ptz-sky-")
+            self._sky_dir = folder
+            # SAPIEN caches textures by file name: every map gets its own files
+            paths = []
+            for face, img in sky_faces(light).items():
+                path = os.path.join(folder, f"{len(self._sky_maps)}_{face}.png")
+                cv2.imwrite(path, img[..., ::-1])
+                paths.append(path)
+            cubemap = self._sky_maps[key] = self._sapien.render.RenderCubemap(*paths)
+        self.scene.set_environment_map(cubemap)
+        self._sky_key = key
 
     def _set_night_lights(self, on: bool) -> None:
         """Add the lamp-light pool and the target's headlights at dusk, remove them at dawn."""
@@ -419,7 +448,12 @@ class World:
         return found
 
     def close(self) -> None:
+        import shutil
+
         self.scene = None
+        if getattr(self, "_sky_dir", None):
+            shutil.rmtree(self._sky_dir, ignore_errors=True)
+            self._sky_dir = None
 
 
 def _glow(rgb, strength: float) -> list[float]:
