@@ -110,7 +110,7 @@ def composite_weather(
     :param depth: distance along the view axis per pixel (metres) or None without fog.
     :param view_elevation: per-row elevation of the view ray (radians), for the sky gradient.
     :param rng: generator for precipitation particles.
-    :param shade: optional per-pixel factor (H, W) applied before the fog (e.g. shadows).
+    :param shade: optional per-pixel factor, (H, W) or per channel (3, H, W), applied before the fog (shadows).
     :returns: uint8 sRGB frame (H, W, 3).
     """
     t = np.clip(view_elevation / math.radians(35.0), 0.0, 1.0)[:, None]
@@ -118,8 +118,8 @@ def composite_weather(
     out = np.ascontiguousarray(rgb[..., :3].transpose(2, 0, 1), dtype=np.float32)  # a copy
     for c in range(3):
         np.copyto(out[c], np.broadcast_to(sky_rows[:, c : c + 1], sky_mask.shape), where=sky_mask)
-    if shade is not None:
-        out *= shade[None]
+    if shade is not None:  # (H, W), or (3, H, W) per colour channel
+        out *= shade if shade.ndim == 3 else shade[None]
     k = fog_coefficient(weather)
     if k > 0 and depth is not None:
         d = np.maximum(depth - weather.fog_distance_m, 0.0)

@@ -14,6 +14,8 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .sensor import SensorSpec
+
 __all__ = [
     "VEHICLE_TYPES",
     "DECOY_TYPES",
@@ -70,6 +72,7 @@ class CameraSpec(_Strict):
     t_base_s: float = Field(0.25, gt=0.0, description="T_base: an action lasts T_base / zoom seconds")
     mount_height_m: float = Field(8.0, gt=0.5, le=100.0, description="height of the camera above the ground")
     mount_xy_m: tuple[float, float] = Field((0.0, 0.0), description="mast position on the ground")
+    sensor: SensorSpec = Field(default_factory=SensorSpec, description="lens blur, sensor noise and JPEG of the stream")
 
     def base_vfov_deg(self) -> float:
         """Vertical field of view at zoom 1 (square pixels)."""

@@ -24,6 +24,8 @@ from .atmosphere import Lighting, composite_weather, fog_coefficient, lighting_f
 from .static_world import LAMP_POSITIONS as _LAMPS, build_static_world
 from .camera import PTZCamera, PTZCommand, look_at_angles
 from .routes import ROAD_HALF_LENGTH_M, Route, route_for
+from .sensor import apply_sensor
+from .shadows import contact_shadow_mask, ground_shade, ground_shadow_mask, hull_vertices, model_to_world
 from .sky import sky_faces
 from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, ScenarioSpec
 from .vehicles import Model, build_model
@@ -84,6 +86,7 @@ class _Instance:
     seg_id: int
     corners: np.ndarray  # (8, 3) model-frame bounding box corners
     render_body: object = None  # disabled while the model is not in the scenario: not drawn at all
+    hull: np.ndarray | None = None  # model-frame convex-hull vertices: what its sun shadow needs
 
     def show(self, visible: bool) -> None:
         if visible != self.render_body.is_enabled:
@@ -202,7 +205,8 @@ class World:
         entity.set_pose(sapien.Pose(_HIDDEN))
         hx, hy = model.length / 2, model.width / 2
         corners = np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, model.height)])
-        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body)
+        hull = hull_vertices(np.concatenate([m[0] for m in model.meshes().values()]))
+        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body, hull)
         inst.show(False)
         return inst
 
@@ -397,7 +401,11 @@ class World:
         fy = (h / 2) / math.tan(ptz.vfov_rad() / 2)
         elev = math.radians(ptz.state.tilt_deg) + np.arctan((h / 2 - np.arange(h) - 0.5) / fy)
         prng = np.random.default_rng([self.spec.seed, self.frame_index])
-        out = composite_weather(rgb, seg == 0, depth, elev, light, weather, prng)
+        # shadows go before the weather, so that fog covers them
+        out = composite_weather(rgb, seg == 0, depth, elev, light, weather, prng, shade=self._ground_shade(seg, light))
+        sensor = self.spec.camera.sensor
+        if sensor.enabled:
+            out = apply_sensor(out, sensor, (self.spec.seed, self.frame_index))
         self.frame_index += 1
         frame = Frame(out, [], self.time_s, self.hour)
         t4 = clock()
@@ -407,6 +415,20 @@ class World:
             self.timings[stage] += dt
         self.timings["frames"] += 1
         return frame
+
+    def _ground_shade(self, seg: np.ndarray, light: Lighting) -> np.ndarray | None:
+        """Sun and contact shadows on the flat ground, as a per-channel factor (see :mod:`scenes.shadows`).
+
+        Exact for flat ground and box- or hull-shaped occluders, at a fraction of a
+        shadow map's cost on lavapipe; only ground pixels darken.
+        """
+        static, ptz = self._static, self.ptz
+        hulls = [model_to_world(inst.hull, inst.pose_xyyaw) for inst, _, _ in self._active]
+        sun = ground_shadow_mask(static.occluders, light.sun_dir, ptz, seg.shape, hulls=hulls)
+        feet = np.array([[*inst.pose_xyyaw, inst.model.length, inst.model.width] for inst, _, _ in self._active])
+        contact = contact_shadow_mask(feet, ptz, seg.shape)
+        ground = seg == static.ground_ids[0] if len(static.ground_ids) == 1 else np.isin(seg, static.ground_ids)
+        return ground_shade(ground, sun, contact, light, tint=True)
 
     def reset_timings(self) -> None:
         """Zero :attr:`timings`: seconds spent per render stage since the last reset, and a frame count."""
