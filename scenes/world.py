@@ -245,12 +245,8 @@ class World:
             for m in inst.body_materials:
                 m.set_base_color([*col, 1.0])
             self._active.append((inst, Route([[ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m]]), False))
-        wet = spec.weather.wetness / 100.0
-        self._materials["road"].set_base_color([0.11 * (1 - 0.4 * wet), 0.11 * (1 - 0.4 * wet), 0.12 * (1 - 0.35 * wet), 1])
-        self._materials["road"].set_roughness(0.7 - 0.55 * wet)
-        self._materials["ground"].set_base_color([0.24 * (1 - 0.3 * wet), 0.33 * (1 - 0.3 * wet), 0.16, 1])
-        if spec.weather.precipitation_kind == "snow" and spec.weather.precipitation > 0:
-            self._materials["ground"].set_base_color([0.8, 0.82, 0.85, 1])
+        snow = spec.weather.precipitation_kind == "snow" and spec.weather.precipitation > 0
+        self._static.set_surface(spec.weather.wetness / 100.0, snow=snow)
         self._place_objects()
         # aim: either as given or at the target with a seeded offset
         tx, ty, _ = self._route.pose(0.0)
@@ -302,6 +298,7 @@ class World:
         d = light.sun_dir if light.sun_altitude_deg > 0 else np.array([0.0, 0.0, -1.0])
         self._sun.entity.set_pose(self._sapien.Pose([0, 0, 0], _quat_from_dir(d)))
         n = light.night
+        self._static.set_night(n)
         self._set_night_lights(n > 0.0)
         if self._lamp_lights:
             for lamp, (x, y) in zip(self._lamp_lights, self._lamps_in_view()):
