@@ -79,7 +79,7 @@ def doctor() -> None:
 # --- scenes ----------------------------------------------------------------------
 @scenes_app.command("preview")
 def scenes_preview(
-    out: Path = typer.Option(Path("results/preview.png"), help="PNG to write"),
+    out: Path = typer.Option(Path("results/preview.jpg"), help="image to write (PNG or JPEG)"),
     width: int = typer.Option(320, help="tile width"),
     height: int = typer.Option(240, help="tile height"),
 ) -> None:
@@ -88,6 +88,14 @@ def scenes_preview(
 
     path = contact_sheet(out, width=width, height=height)
     Console().print(f"wrote {path}")
+
+
+@scenes_app.command("conditions")
+def scenes_conditions(out: Path = typer.Option(Path("results/world_after.jpg"), help="image to write (PNG or JPEG)")) -> None:
+    """Four views under clear, overcast, night, fog and snow: the README's before/after sheet."""
+    from scenes.preview import condition_sheet
+
+    Console().print(f"wrote {condition_sheet(out)}")
 
 
 @scenes_app.command("bench")

@@ -12,7 +12,7 @@ from .camera import PTZCamera, look_at_angles
 from .spec import ROUTE_DISTANCES_M, DECOY_TYPES, VEHICLE_TYPES, CameraSpec, DecoySpec, ScenarioSpec, WeatherSpec
 from .world import World
 
-__all__ = ["contact_sheet", "benchmark"]
+__all__ = ["contact_sheet", "condition_sheet", "benchmark"]
 
 _HOURS = (6.8, 12.0, 17.6, 22.0)
 _WEATHERS = ("clear", "overcast", "fog", "rain", "snow")
@@ -94,11 +94,42 @@ def contact_sheet(out: Path, world: World | None = None, width: int = 320, heigh
         size = f"{t.box[2]-t.box[0]:.0f}x{t.box[3]-t.box[1]:.0f}px" if t else "no box"
         tiles.append(_label(_draw_boxes(f.rgb[..., ::-1], f), f"zoom {z:g}x  target {size}"))
     grid(tiles)
-    sheet = np.vstack(rows)
+    return _write(out, np.vstack(rows))
+
+
+def condition_sheet(out: Path, world: World | None = None) -> Path:
+    """Four views (near, medium, far, medium zoomed 3x) under clear, overcast, night, fog and snow.
+
+    The same scenarios render on any version of the world, so two sheets compare looks
+    (the README's before/after pair).
+    """
+    cam = CameraSpec(base_hfov_deg=15.0, zoom_min=1.0, zoom_max=10.0)
+    world = world or World(cam)
+    views = [
+        ("near, noon", dict(route="near", hour=12.0, vehicle_type="sedan", vehicle_color=(0.1, 0.25, 0.7))),
+        ("medium, 15 h", dict(route="medium", hour=15.0, vehicle_type="suv", vehicle_color=(0.75, 0.08, 0.06))),
+        ("far, 9 h", dict(route="far", hour=9.0, vehicle_type="van", vehicle_color=(0.85, 0.85, 0.85))),
+        ("medium x3, 11 h", dict(route="medium", hour=11.0, vehicle_type="pickup", vehicle_color=(0.08, 0.4, 0.12), initial_zoom=3.0)),
+    ]
+    rows = []
+    for label, kw in views:
+        tiles = []
+        for cond in ("clear", "overcast", "night", "fog", "snow"):
+            weather = "clear" if cond == "night" else cond
+            hour = 22.0 if cond == "night" else kw["hour"]
+            spec = ScenarioSpec(**{**kw, "hour": hour}, seed=5, aim_offset_frac=0.0, camera=cam,
+                                weather=WeatherSpec.preset(weather), weather_name=weather)
+            tiles.append(_label(world.initialize(spec).rgb[..., ::-1], f"{label}, {cond}"))
+        rows.append(np.hstack(tiles))
+    return _write(out, np.vstack(rows))
+
+
+def _write(out: Path, sheet: np.ndarray) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp.png")
-    cv2.imwrite(str(tmp), sheet)
+    tmp = out.with_name(out.stem + ".tmp" + out.suffix)
+    params = [cv2.IMWRITE_JPEG_QUALITY, 88] if out.suffix.lower() in (".jpg", ".jpeg") else []
+    cv2.imwrite(str(tmp), sheet, params)
     tmp.replace(out)  # never leave a half-written sheet behind
     return out
 

@@ -7,5 +7,5 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup.sh"
 cd "$ROOT"
 harness doctor
-harness scenes preview --out runs/preview.png
+harness scenes preview --out runs/preview.jpg
 harness run paper --scale quick --workers "${PTZ_WORKERS:-2}" --out runs/paper-quick --resume
