@@ -98,11 +98,17 @@ class World:
 
     :param camera: initial camera spec (resolution may change in ``initialize``).
     :param layout_seed: seed for the static clutter (buildings, trees), fixed per world.
+    :param quality: ``fast``: sun shadows drawn in image space on the flat ground (cheap on a
+        CPU renderer); ``high``: a real shadow map for the sun, following the view (what a GPU
+        affords); ``auto``: ``high`` where SAPIEN renders on a GPU, else ``fast``.
     """
 
-    def __init__(self, camera: CameraSpec | None = None, layout_seed: int = 0):
+    def __init__(self, camera: CameraSpec | None = None, layout_seed: int = 0, quality: str = "auto"):
+        if quality not in ("auto", "fast", "high"):
+            raise ValueError(f"quality: {quality!r} is not one of 'auto', 'fast', 'high'")
         self._camera_spec = camera or CameraSpec()
         self._layout_seed = layout_seed
+        self._quality = quality
         self.scene = None
         self.spec: ScenarioSpec | None = None
         self.time_s = 0.0
@@ -136,7 +142,13 @@ class World:
             self._instances[name] = [self._build_instance(name)]
         for name in DECOY_TYPES:
             self._instances[name] = [self._build_instance(name) for _ in range(_DECOY_POOL)]
-        self._sun = self.scene.add_directional_light([0.3, 0.3, -1.0], [1.0, 1.0, 1.0], shadow=False)
+        if self._quality == "auto":
+            self._quality = "fast" if "llvmpipe" in render_device_summary().lower() else "high"
+        # "high": the sun's shadow map is re-centred on the view every frame (see _apply_lighting)
+        self._sun = self.scene.add_directional_light(
+            [0.3, 0.3, -1.0], [1.0, 1.0, 1.0], shadow=self.quality == "high", shadow_near=-400.0, shadow_far=400.0,
+            shadow_map_size=4096,
+        )
         # street lamps and headlights exist only while they shine (see _set_night_lights):
         # a light costs every pixel its loop iteration even at zero colour
         self._lamp_lights: list = []
@@ -296,7 +308,12 @@ class World:
         self.scene.set_ambient_light((light.ambient * _AMBIENT_WITH_SKY).tolist())
         self._sun.set_color(light.sun_color.tolist())
         d = light.sun_dir if light.sun_altitude_deg > 0 else np.array([0.0, 0.0, -1.0])
-        self._sun.entity.set_pose(self._sapien.Pose([0, 0, 0], _quat_from_dir(d)))
+        centre = [0.0, 0.0, 0.0]
+        if self.quality == "high":  # the shadow map covers the view's footprint, not the whole town
+            aim, reach = self._view_ground_point()
+            self._sun.shadow_half_size = float(np.clip(1.5 * reach * math.tan(self.ptz.hfov_rad() / 2) + 15.0, 20.0, 300.0))
+            centre = [float(aim[0]), float(aim[1]), 0.0]
+        self._sun.entity.set_pose(self._sapien.Pose(centre, _quat_from_dir(d)))
         n = light.night
         self._static.set_night(n)
         self._set_night_lights(n > 0.0)
@@ -358,18 +375,27 @@ class World:
                 scene.remove_light(light)
             self._lamp_lights, self._head_lights = [], []
 
+    @property
+    def quality(self) -> str:
+        """``fast`` or ``high`` (see the class docstring); ``auto`` is resolved by :meth:`build`."""
+        return self._quality
+
+    def _view_ground_point(self) -> tuple[np.ndarray, float]:
+        """Where the view's axis meets the ground (x, y), at most 300 m out, and its distance."""
+        st = self.ptz.state
+        eye = self.ptz.position()
+        down = math.tan(math.radians(-st.tilt_deg)) if st.tilt_deg < -0.5 else 0.0
+        reach = min(eye[2] / down, 300.0) if down > 0 else 300.0
+        pan = math.radians(st.pan_deg)
+        return eye[:2] + reach * np.array([math.cos(pan), math.sin(pan)]), reach
+
     def _lamps_in_view(self) -> np.ndarray:
         """The street lamps nearest the point where the view's axis meets the ground, nearest first.
 
         Every light costs every pixel its loop iteration in the shader, so only the few
         lamps whose light can reach the (narrow) view are lit; every lamp head still glows.
         """
-        st = self.ptz.state
-        eye = self.ptz.position()
-        down = math.tan(math.radians(-st.tilt_deg)) if st.tilt_deg < -0.5 else 0.0
-        reach = min(eye[2] / down, 300.0) if down > 0 else 300.0
-        pan = math.radians(st.pan_deg)
-        aim = eye[:2] + reach * np.array([math.cos(pan), math.sin(pan)])
+        aim, _ = self._view_ground_point()
         lamps = np.asarray(_LAMPS)
         order = np.argsort(np.linalg.norm(lamps - aim, axis=1), kind="stable")
         return lamps[order[: len(self._lamp_lights)]]
@@ -420,8 +446,10 @@ class World:
         shadow map's cost on lavapipe; only ground pixels darken.
         """
         static, ptz = self._static, self.ptz
-        hulls = [model_to_world(inst.hull, inst.pose_xyyaw) for inst, _, _ in self._active]
-        sun = ground_shadow_mask(static.occluders, light.sun_dir, ptz, seg.shape, hulls=hulls)
+        sun = None  # quality "high": the renderer's shadow map has it
+        if self.quality == "fast":
+            hulls = [model_to_world(inst.hull, inst.pose_xyyaw) for inst, _, _ in self._active]
+            sun = ground_shadow_mask(static.occluders, light.sun_dir, ptz, seg.shape, hulls=hulls)
         feet = np.array([[*inst.pose_xyyaw, inst.model.length, inst.model.width] for inst, _, _ in self._active])
         contact = contact_shadow_mask(feet, ptz, seg.shape)
         ground = seg == static.ground_ids[0] if len(static.ground_ids) == 1 else np.isin(seg, static.ground_ids)

@@ -94,3 +94,21 @@ def test_waypoint_route_follows_points():
     assert r.pose(0.0)[:2] == (50.0, -10.0)
     assert r.pose(2.5)[:2] == pytest.approx((50.0, 0.0))
     assert r.pose(100.0)[:2] == pytest.approx((50.0, 10.0))
+
+
+def test_quality_high_uses_a_shadow_map_and_agrees_with_fast(world):
+    """``fast`` draws sun shadows in image space, ``high`` has the renderer's shadow map: similar frames."""
+    from scenes.world import World, render_device_summary
+
+    with pytest.raises(ValueError, match="quality"):
+        World(quality="ultra")
+    spec = centred(route="near", hour=15.0, vehicle_type="suv")
+    high = World(quality="high").build()
+    try:
+        a = world.initialize(spec).rgb.astype(float)
+        b = high.initialize(spec).rgb.astype(float)
+    finally:
+        high.close()
+    # auto: the cheap shadows on lavapipe, the shadow map on a GPU
+    assert world.quality == ("fast" if "llvmpipe" in render_device_summary().lower() else "high")
+    assert abs(a.mean() - b.mean()) < 4.0 and np.abs(a - b).mean() < 12.0
