@@ -64,7 +64,8 @@ class StaticWorld:
         ``set_base_color`` (ignored under a texture); ``lamp`` is flat, lit by the world.
     :param ground_ids: segmentation ids of the flat ground entity (ground, roads, sidewalks).
     :param occluders: (N, 8, 3) world-space bounding-box corners of static objects that
-        cast sun shadows (buildings, tree canopies, poles).
+        cast sun shadows (buildings, tree trunks).
+    :param canopies: (M, 4) leaf clumps as spheres (x, y, z, r), casting round shadows.
     :param night_emissive: (material, rgb strength) of *untextured* emitters whose
         ``set_emission(rgb * night)`` the world may scale; empty today (the lit windows
         are textured and go through :meth:`set_night`).
@@ -75,6 +76,7 @@ class StaticWorld:
     materials: dict = field(default_factory=dict)
     ground_ids: tuple[int, ...] = ()
     occluders: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 3)))
+    canopies: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     night_emissive: list = field(default_factory=list)
     texture_seed: int = 0
     stats: dict = field(default_factory=dict)
@@ -202,6 +204,7 @@ def build_static_world(scene, rng: np.random.Generator, camera: CameraSpec, text
     world = StaticWorld(texture_seed=texture_seed)
     mats = world.materials
     occluders: list[np.ndarray] = []
+    canopies: list[list[float]] = []
     white = [1.0, 1.0, 1.0]  # textured: the minimal shader takes the colour from the texture alone
     _material(mats, "ground", white, roughness=0.95, texture=world.texture("ground"))
     _material(mats, "road", white, roughness=0.7, texture=world.texture("road"))
@@ -278,12 +281,15 @@ def build_static_world(scene, rng: np.random.Generator, camera: CameraSpec, text
         c = np.array([x, y, h + 1.2])
         # low-poly clumps: every triangle costs lavapipe ~0.1 us a frame, seen or not
         mb.sphere(leaf, c, 0.85 * r, rings=5, sectors=8)
+        canopies.append([*c, 0.85 * r])
         for _ in range(int(detail.integers(2, 4))):
             a = detail.uniform(0, 2 * np.pi)
             d = detail.uniform(0.35, 0.55) * r
-            mb.sphere(leaf, c + [d * np.cos(a), d * np.sin(a), detail.uniform(-0.25, 0.35) * r],
-                      detail.uniform(0.5, 0.65) * r, rings=4, sectors=6)
-        occluders.append(_box_corners([x, y, h + 1.2], [r * 0.8, r * 0.8, r * 0.8]))
+            clump = c + [d * np.cos(a), d * np.sin(a), detail.uniform(-0.25, 0.35) * r]
+            radius = detail.uniform(0.5, 0.65) * r
+            mb.sphere(leaf, clump, radius, rings=4, sectors=6)
+            canopies.append([*clump, radius])
+        occluders.append(_box_corners([x, y, (h + 0.6) / 2], [0.2, 0.2, (h + 0.6) / 2]))  # the trunk
     for x in (ROUTE_DISTANCES_M["medium"] + 6, ROUTE_DISTANCES_M["far"] + 6):  # utility poles
         for y in np.arange(-165, 166, 30.0):  # offset so none stands right in front of the mast
             mb.cylinder("pole", [x, y, 4.5], 0.12, 4.5, sides=6, bottom=False)
@@ -305,5 +311,6 @@ def build_static_world(scene, rng: np.random.Generator, camera: CameraSpec, text
     ground = flat.build(scene, mats, name="ground", near=eye, last=("ground",))
     world.ground_ids = (ground.per_scene_id,)
     world.occluders = np.array(occluders)
+    world.canopies = np.array(canopies)
     world.stats = {"triangles": flat.triangle_count() + mb.triangle_count(), "materials": len(flat.keys) + len(mb.keys)}
     return world

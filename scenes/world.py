@@ -449,7 +449,7 @@ class World:
         sun = None  # quality "high": the renderer's shadow map has it
         if self.quality == "fast":
             hulls = [model_to_world(inst.hull, inst.pose_xyyaw) for inst, _, _ in self._active]
-            sun = ground_shadow_mask(static.occluders, light.sun_dir, ptz, seg.shape, hulls=hulls)
+            sun = ground_shadow_mask(static.occluders, light.sun_dir, ptz, seg.shape, spheres=static.canopies, hulls=hulls)
         feet = np.array([[*inst.pose_xyyaw, inst.model.length, inst.model.width] for inst, _, _ in self._active])
         contact = contact_shadow_mask(feet, ptz, seg.shape)
         ground = seg == static.ground_ids[0] if len(static.ground_ids) == 1 else np.isin(seg, static.ground_ids)
