@@ -7,6 +7,8 @@ from typing import Sequence
 
 import numpy as np
 
+from scenes.errors import UserError
+
 __all__ = ["CLASS_NAMES", "VEHICLE", "DECOY", "Detections", "Detector", "DetectorError", "check_frame", "resolve_device"]
 
 #: Class ids shared by every detector, data set and label file.
@@ -14,7 +16,7 @@ CLASS_NAMES = ("vehicle", "decoy")
 VEHICLE, DECOY = 0, 1
 
 
-class DetectorError(RuntimeError):
+class DetectorError(UserError, RuntimeError):
     """A user-fixable detector problem: unknown name, missing or corrupt weights, bad frame."""
 
 

@@ -17,13 +17,15 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Optional
 
+from scenes.errors import UserError
+
 from .episode import EpisodeJob, run_episode
 from .suite import SuiteError, SuiteSpec, cell_scenario, expand_suite, load_suite
 
 __all__ = ["plan_jobs", "read_results", "run_suite", "RunError"]
 
 
-class RunError(RuntimeError):
+class RunError(UserError, RuntimeError):
     """A run that cannot start (e.g. its folder holds another run)."""
 
 

@@ -21,6 +21,8 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from scenes.errors import UserError
+
 __all__ = ["CellSpec", "SuiteSpec", "SUITES_DIR", "list_suites", "load_suite", "expand_suite", "cell_scenario", "SuiteError", "BASELINES"]
 
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
@@ -28,7 +30,7 @@ BASELINES = ("static", "random", "servo")
 Scale = Literal["quick", "paper"]
 
 
-class SuiteError(ValueError):
+class SuiteError(UserError, ValueError):
     """A suite file that cannot be used; the message names the file and key."""
 
 

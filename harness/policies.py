@@ -20,6 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from scenes.camera import PTZCommand
+from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
 __all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
@@ -27,7 +28,7 @@ __all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "DQNPolicy",
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
 
-class PolicyError(ValueError):
+class PolicyError(UserError, ValueError):
     """Unknown policy name or unusable checkpoint."""
 
 

@@ -29,6 +29,7 @@ from .shadows import contact_shadow_mask, ground_shade, ground_shadow_mask, hull
 from .sky import sky_faces
 from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, ScenarioSpec
 from .vehicles import Model, build_model
+from .errors import UserError
 
 __all__ = ["World", "Frame", "GroundTruth", "RenderDeviceError", "render_device_summary"]
 
@@ -41,7 +42,7 @@ _HIDDEN = np.array([0.0, 0.0, -500.0])  # where unused models wait, far below th
 _DECOY_POOL = 2  # instances of each decoy kind
 
 
-class RenderDeviceError(RuntimeError):
+class RenderDeviceError(UserError, RuntimeError):
     """SAPIEN found no Vulkan device to render with."""
 
 

@@ -1,0 +1,57 @@
+"""Every error a user can cause ends with one message and exit code 2, through the CLI."""
+
+import pytest
+
+from harness.cli import main
+
+
+def _fails_with(capsys, argv, *words):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    out = capsys.readouterr()
+    text = " ".join((out.out + out.err).split())
+    assert e.value.code == 2, text
+    assert "Traceback" not in text
+    for w in words:
+        assert w in text, text
+    return text
+
+
+def test_unknown_detector(capsys, tmp_path):
+    _fails_with(capsys, ["run", "smoke", "--detectors", "yolo9000", "--out", str(tmp_path / "r")], "unknown detector", "yolo9000")
+    _fails_with(capsys, ["train", "detector=yolo9000", f"out={tmp_path / 't'}"], "unknown detector")
+
+
+def test_unknown_policy_and_suite(capsys, tmp_path):
+    _fails_with(capsys, ["run", "smoke", "--policy", "dqm", "--out", str(tmp_path / "r")], "unknown policy", "did you mean")
+    _fails_with(capsys, ["run", "smokee", "--out", str(tmp_path / "r")], "unknown suite", "did you mean 'smoke'")
+
+
+def test_existing_run_folder_is_kept(capsys, tmp_path):
+    run = tmp_path / "r"
+    run.mkdir()
+    (run / "results.jsonl").write_text('{"kept": true}\n')
+    _fails_with(capsys, ["run", "smoke", "--out", str(run)], "already holds a run", "--resume")
+    assert (run / "results.jsonl").read_text() == '{"kept": true}\n'
+
+
+def test_bad_config_names_the_key(capsys, tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("total_timestep: 10\n")
+    _fails_with(capsys, ["train", "-c", str(cfg)], "total_timestep")
+
+
+def test_unreadable_policy_checkpoint(capsys, tmp_path):
+    bad = tmp_path / "policy.zip"
+    bad.write_bytes(b"not a zip")
+    _fails_with(capsys, ["run", "smoke", "--policy", f"dqn:{bad}", "--out", str(tmp_path / "r")], "could not load policy")
+
+
+def test_no_render_device(capsys, monkeypatch):
+    import sapien
+
+    def no_device(*args, **kwargs):
+        raise RuntimeError("failed to find a rendering device")
+
+    monkeypatch.setattr(sapien, "Scene", no_device)
+    _fails_with(capsys, ["scenes", "bench", "--frames", "1"], "could not start a renderer", "lavapipe")
