@@ -107,7 +107,7 @@ def run_episode(job: EpisodeJob) -> dict:
     zooms = [float(info["zoom"])]
     decoy = [decoy_vehicle_score(env.detections, info["gt_objects"])]
     rewards = []
-    streak, success = 0, False
+    success = False
     done = False
     while not done:
         action = policy.act(obs, info)
@@ -116,8 +116,7 @@ def run_episode(job: EpisodeJob) -> dict:
         confs.append(float(info["confidence"]))
         zooms.append(float(info["zoom"]))
         decoy.append(decoy_vehicle_score(env.detections, info["gt_objects"]))
-        streak = streak + 1 if info["confidence"] > env.reward_cfg.success_conf else 0
-        success = success or streak >= env.reward_cfg.success_steps
+        success = success or info["success"]
         if logger is not None:
             logger.log_step(info["steps"], env.frame.rgb, env.detections, info, action, reward)
         done = terminated or truncated

@@ -119,7 +119,8 @@ class PTZEnv(gym.Env):
     ## Episode End
     Terminated when the confidence stays above 0.9 for 20 consecutive
     actions (success); truncated after 256 actions. ``info["end_reason"]``
-    says which.
+    says which; ``info["success"]`` is True on the step that meets the
+    success rule (the rule lives here only; everything else reads it).
 
     ## Arguments
     ``detector`` (registry name or a :class:`Detector`), ``reward``
@@ -198,6 +199,7 @@ class PTZEnv(gym.Env):
         truncated = not terminated and self.steps >= cfg.max_steps
         reward = terms.reward
         info.update(r_pos=terms.r_pos, r_con=terms.r_con, reward_unclipped=terms.unclipped, reward_clipped=terms.reward, action=action)
+        info["success"] = terminated  # the success rule, decided here only
         if terminated:
             bonus = completion_bonus(self.steps, cfg)
             reward += bonus
@@ -223,6 +225,7 @@ class PTZEnv(gym.Env):
         target = frame.target
         ptz = self.world.ptz.state
         info = {
+            "success": False,
             "state": state.copy(),
             "confidence": conf,
             "detected": detected,

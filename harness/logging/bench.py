@@ -35,6 +35,8 @@ def synthetic_steps(steps: int, width: int = 320, height: int = 240, seed: int =
     :param end_reason: the last step's ``end_reason``.
     """
     from detectors.base import Detections
+    from harness.env import state_from_detections
+    from harness.reward import RewardConfig
 
     rng = np.random.default_rng(seed)
     yy = np.linspace(0, 1, height, dtype=np.float32)[:, None, None]
@@ -76,12 +78,7 @@ def synthetic_steps(steps: int, width: int = 320, height: int = 240, seed: int =
         else:
             dets = Detections()
         best = dets.best(0)
-        if best is None:
-            state = np.zeros(3, np.float32)
-        else:
-            b = best[0]
-            state = np.array([((b[0] + b[2]) / 2 - width / 2) / (width / 2), ((b[1] + b[3]) / 2 - height / 2) / (height / 2),
-                              (b[2] - b[0]) * (b[3] - b[1]) / (width * height) / 0.03], np.float32)
+        state, _, _, _ = state_from_detections(dets, width, height, RewardConfig().G)
         info: dict[str, Any] = {
             "state": state, "confidence": conf, "detected": best is not None,
             "box": None if best is None else np.asarray(best[0], np.float32),

@@ -110,3 +110,14 @@ def test_unknown_detector_and_bad_action():
     e.reset(seed=0)
     with pytest.raises(ValueError, match="Discrete"):
         e.step(9)
+
+
+def test_info_success_marks_the_step_that_meets_the_rule():
+    e = PTZEnv(detector=_SureDetector(0.95), reward={"success_steps": 3})
+    _, info = e.reset(seed=0, options={"scenario": ScenarioSpec(route="near", hour=12.0, aim_offset_frac=0.0)})
+    assert info["success"] is False
+    flags = [e.step(6)[4]["success"] for _ in range(3)]
+    assert flags == [False, False, True]
+    e2 = PTZEnv(detector=_SureDetector(0.5), reward={"max_steps": 4})
+    e2.reset(seed=0, options={"scenario": ScenarioSpec(route="near", hour=12.0)})
+    assert not any(e2.step(6)[4]["success"] for _ in range(4))
