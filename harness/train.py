@@ -220,7 +220,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     final = run / "policy.zip"
     model.save(str(final))
     (run / "training.json").write_text(json.dumps(
-        {"num_timesteps": int(model.num_timesteps), "seconds_this_session": round(elapsed, 1),
+        {"num_timesteps": int(model.num_timesteps), "seconds_this_run": round(elapsed, 1),
          "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None}, indent=2))
     env.close()
     return final
