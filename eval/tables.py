@@ -107,6 +107,19 @@ def _policies(results, suite):
     return learned + [p for p in ("servo", "random", "static") if p in order]
 
 
+def _primary(pols: list[str]) -> str | None:
+    """The policy a table's goal is checked on: ``dqn``, else the learned policy the run was given
+    (``dqn:PATH``), never an ablation or a baseline; None when the run has no learned policy."""
+    learned = [p for p in pols if p not in ("static", "random", "servo") and "-no-" not in p]
+    return "dqn" if "dqn" in learned else (learned[0] if learned else None)
+
+
+def _goal(text: str, primary: str | None, short: list[str], sep: str = ", ") -> str:
+    if primary is None:
+        return f"Goal: {text}: not evaluated (no learned policy in this run)."
+    return f"Goal: {text}. " + ("**Falls short:** " + sep.join(short) + "." if short else "Met.")
+
+
 def _cells(results, suite):
     order = []
     for r in sorted((r for r in results if r["suite"] == suite), key=lambda r: r["id"]):
@@ -120,7 +133,8 @@ def table1(results) -> Table | None:
     if not res:
         return None
     pols = _policies(res, "confidence")
-    header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + ["gain with dqn", "paper alone", "paper + method"]
+    main = _primary(pols)
+    header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + [f"gain with {main or 'a learned policy'}", "paper alone", "paper + method"]
     t = Table("table1", "Table 1: detection confidence, detector alone vs detector + policy (mean ± std [95% CI] (n))", header)
     gains, shortfalls = [], []
     dets = []
@@ -137,23 +151,22 @@ def table1(results) -> Table | None:
             sel = _by(res, detector=det, policy=p)
             s = stat([r["final_conf"] for r in sel], [r["seed"] for r in sel])
             cells.append(s.fmt())
-            if p == "dqn":
+            if p == main:
                 main_stat = s
         if main_stat is not None and main_stat.n and alone.mean > 0:
             g = (main_stat.mean - alone.mean) / alone.mean * 100
             gains.append(g)
             cells.append(f"{g:+.1f}%")
             if main_stat.mean < 0.95:
-                shortfalls.append(f"{det} + dqn reaches {main_stat.mean:.3f} < 0.95")
+                shortfalls.append(f"{det} + {main} reaches {main_stat.mean:.3f} < 0.95")
         else:
             cells.append("–")
         ref = PAPER["table1"].get(PAPER["table1_match"].get(det, ""), None)
         cells += [f"{ref['alone'][0]:.3f} ± {ref['alone'][1]:.3f}", f"{ref['policy'][0]:.3f} ± {ref['policy'][1]:.3f}"] if ref else ["–", "–"]
         t.rows.append(cells)
     if gains:
-        t.notes.append(f"Average gain with dqn: {np.mean(gains):+.1f}% (paper: +{PAPER['table1']['average_improvement_pct']:.1f}%).")
-    t.notes.append("Goal: every detector + policy at mean confidence 0.95 or more. "
-                   + ("**Falls short:** " + "; ".join(shortfalls) + "." if shortfalls else "Met."))
+        t.notes.append(f"Average gain with {main}: {np.mean(gains):+.1f}% (paper: +{PAPER['table1']['average_improvement_pct']:.1f}%).")
+    t.notes.append(_goal(f"every detector + {main or 'policy'} at mean confidence 0.95 or more", main, shortfalls, "; "))
     return t
 
 
@@ -162,7 +175,8 @@ def _reward_table(results, suite, key, title, ref_key, goal=285.0) -> Table | No
     if not res:
         return None
     pols = _policies(res, suite)
-    header = ["scene"] + [f"{p}: R_total" for p in pols] + ["dqn success", "paper R_total"]
+    main = _primary(pols)
+    header = ["scene"] + [f"{p}: R_total" for p in pols] + [f"{main or 'learned policy'} success", "paper R_total"]
     t = Table(key, title, header)
     short = []
     for cell in _cells(res, suite):
@@ -171,15 +185,14 @@ def _reward_table(results, suite, key, title, ref_key, goal=285.0) -> Table | No
             sel = _by(res, cell=cell, policy=p)
             s = stat([r["R_total"] for r in sel], [r["seed"] for r in sel])
             row.append(s.fmt(1))
-            if p == "dqn" and s.n and s.mean < goal:
+            if p == main and s.n and s.mean < goal:
                 short.append(f"{cell} {s.mean:.1f}")
-        sel = _by(res, cell=cell, policy="dqn")
+        sel = _by(res, cell=cell, policy=main)
         row.append(stat([float(r["success"]) for r in sel]).fmt(pct=True) if sel else "–")
         ref = PAPER[ref_key].get(cell)
         row.append(f"{ref[0]:.3f} ± {ref[1]:.3f}" if ref else "–")
         t.rows.append(row)
-    t.notes.append(f"Goal: dqn R_total at least {goal:.0f} in every row. "
-                   + ("**Falls short:** " + ", ".join(short) + "." if short else "Met."))
+    t.notes.append(_goal(f"{main or 'the learned policy'} R_total at least {goal:.0f} in every row", main, short))
     t.notes.append("R_total = sum of clipped step rewards + (300 - s_t) on success; about 300 is the maximum.")
     return t
 
@@ -189,7 +202,9 @@ def table3(results) -> Table | None:
     if not res:
         return None
     pols = _policies(res, "false-target")
-    header = ["false target"] + [f"{p}: judged false" for p in pols] + ["dqn: taken for a vehicle at the start", "dqn: judged false at step (median)", "paper"]
+    main = _primary(pols)
+    who = main or "learned policy"
+    header = ["false target"] + [f"{p}: judged false" for p in pols] + [f"{who}: taken for a vehicle at the start", f"{who}: judged false at step (median)", "paper"]
     t = Table("table3", "Table 3: false targets (judged false = no vehicle box of 0.5+ on the decoy in the last 20 steps)", header)
     short = []
     for cell in _cells(res, "false-target"):
@@ -198,15 +213,15 @@ def table3(results) -> Table | None:
             sel = _by(res, cell=cell, policy=p)
             k = sum(bool(r.get("judged_false")) for r in sel)
             row.append(f"{'Yes' if sel and k == len(sel) else 'No'} ({k}/{len(sel)})")
-            if p == "dqn" and sel and k < len(sel):
+            if p == main and sel and k < len(sel):
                 short.append(cell)
-        sel = _by(res, cell=cell, policy="dqn")
+        sel = _by(res, cell=cell, policy=main)
         row.append(f"{sum(bool(r.get('mistaken_at_start')) for r in sel)}/{len(sel)}")
         steps = [r["judged_false_step"] for r in sel if r.get("judged_false_step") is not None]
         row.append(f"{np.median(steps):.0f}" if steps else "–")
         row.append(PAPER["table3"].get(cell, "–"))
         t.rows.append(row)
-    t.notes.append("Goal: both decoys judged false by dqn. " + ("**Falls short:** " + ", ".join(short) + "." if short else "Met."))
+    t.notes.append(_goal(f"both decoys judged false by {who}", main, short))
     return t
 
 
@@ -215,6 +230,7 @@ def table4(results) -> Table | None:
     if not res:
         return None
     pols = _policies(res, "ablation")
+    main = _primary(pols)
     cells = _cells(res, "ablation")
     header = ["policy"] + [f"{c}: success" for c in cells]
     t = Table("table4", "Table 4: ablations, success rate (confidence > 0.9 for 20 consecutive actions)", header)
@@ -225,13 +241,12 @@ def table4(results) -> Table | None:
             sel = _by(res, cell=c, policy=p)
             s = stat([float(r["success"]) for r in sel], [r["seed"] for r in sel])
             row.append(s.fmt(pct=True))
-            if p == "dqn" and s.n and s.mean < 0.9:
+            if p == main and s.n and s.mean < 0.9:
                 short.append(f"{c} {s.mean * 100:.0f}%")
         t.rows.append(row)
     ref = PAPER["table4"]["full_model"]
     t.rows.append(["paper, full model"] + [f"{ref[c] * 100:.0f}%" if c in ref else "–" for c in cells])
-    t.notes.append("Goal: the full model (dqn) at 90% success or more in every scene. "
-                   + ("**Falls short:** " + ", ".join(short) + "." if short else "Met."))
+    t.notes.append(_goal(f"the full model ({main or 'dqn'}) at 90% success or more in every scene", main, short))
     t.notes.append("The paper's ablation rows lost their check marks in our copy: compare the full model and the ordering only.")
     return t
 

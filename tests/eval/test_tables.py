@@ -62,3 +62,42 @@ def test_written_formats(results, tmp_path):
     assert {"table1.md", "table1.csv", "table1.tex", "tables.md"} <= names
     assert "\\begin{tabular}" in (tmp_path / "table1.tex").read_text()
     assert (tmp_path / "table1.csv").read_text().splitlines()[0].startswith("detector,")
+
+
+def test_goals_are_checked_on_the_policy_that_was_run(results):
+    """With ``--policy dqn:PATH`` the learned row has that name: bad numbers must not read "Met."."""
+    bad = []
+    for r in results:
+        r = dict(r)
+        if r["policy"] == "dqn":
+            r.update(policy="dqn:/tmp/p.zip", final_conf=0.35, R_total=10.0, success=False)
+        bad.append(r)
+    tables = {t.key: t for t in build_tables(bad)}
+    for key in ("table1", "table2_distance", "table4"):
+        assert "Met." not in " ".join(tables[key].notes), (key, tables[key].notes)
+        assert "Falls short" in " ".join(tables[key].notes)
+    assert "dqn:/tmp/p.zip" in tables["table1"].notes[-1]
+    only_baselines = [r for r in results if r["policy"] not in ("dqn",)]
+    tables = {t.key: t for t in build_tables(only_baselines)}
+    assert "not evaluated" in tables["table1"].notes[-1] and "Met." not in tables["table1"].notes[-1]
+    assert "not evaluated" in tables["table2_distance"].notes[0]
+
+
+def test_run_with_a_policy_path_keys_its_goals_on_it(tmp_path):
+    """Through the CLI: a smoke-sized distance run with ``--policy dqn:PATH``."""
+    from harness.cli import main
+    from harness.policies import POLICIES_DIR
+
+    suite = tmp_path / "distance.yaml"
+    suite.write_text(
+        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: [dqn]\nbaselines: [static]\n"
+        "cells:\n  - {name: far, scenario: {route: far, hour: 12.0}, distribution: {weathers: [clear]}}\n"
+        "episodes: {quick: 1, paper: 1}\nmax_steps: 5\nseed: 3\n"
+    )
+    out = tmp_path / "run"
+    main(["run", str(suite), "--policy", f"dqn:{POLICIES_DIR / 'dqn' / 'policy.zip'}", "--out", str(out), "--no-logs"])
+    written = list(out.rglob("table2_distance.md"))
+    assert written
+    notes = written[0].read_text()
+    # five steps cannot earn the success bonus: R_total is far below 285, and the note must say so
+    assert "Falls short" in notes and "Met." not in notes
