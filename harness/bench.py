@@ -123,6 +123,19 @@ def plain_scene_frame_ms(shader: str = "default", frames: int = 100, width: int 
 
 
 # --- one env step, stage by stage ------------------------------------------------------
+def _timed(fn):
+    """``fn`` wrapped to add its wall time to a one-element list, and that list."""
+    spent = [0.0]
+
+    def wrapper(*args):
+        t = time.perf_counter()
+        out = fn(*args)
+        spent[0] += time.perf_counter() - t
+        return out
+
+    return wrapper, spent
+
+
 @dataclass
 class StepProfile:
     """Milliseconds per env step by stage, and the floors measured in the same run."""
@@ -155,26 +168,9 @@ def profile_env_step(detector: str = "yolov8n-onnx", steps: int = 300, seed: int
     env = PTZEnv(detector=detector)
     world = env.world
     det = env.detector
-    det_time = [0.0]
-    detect = det.detect
-
-    def timed_detect(rgb):
-        t = time.perf_counter()
-        out = detect(rgb)
-        det_time[0] += time.perf_counter() - t
-        return out
-
-    det.detect = timed_detect
-    step_time = [0.0]
-    world_step = world.step
-
-    def timed_step(command):
-        t = time.perf_counter()
-        out = world_step(command)
-        step_time[0] += time.perf_counter() - t
-        return out
-
-    world.step = timed_step
+    detect, world_step = det.detect, world.step
+    det.detect, det_time = _timed(detect)
+    world.step, step_time = _timed(world_step)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     for _ in range(10):
