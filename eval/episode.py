@@ -61,7 +61,7 @@ def _policy(name: str, seed: int, camera):
         _POLICIES[name] = make_policy(name, seed=seed)
     p = _POLICIES[name]
     if isinstance(p, ServoPolicy) and p.camera != camera:  # its dead zones follow the scenario's camera
-        p = _POLICIES[name] = ServoPolicy(camera, a_e=p.a_e, G=p.G, margin=p.margin)
+        p = _POLICIES[name] = type(p)(camera, a_e=p.a_e, G=p.G, margin=p.margin)
     p.reset(seed)
     return p
 

@@ -6,7 +6,9 @@ A policy maps the env's observation (and info) to an action. The baselines:
 * ``random``: uniform random actions from a seeded generator;
 * ``servo``: what a practitioner would use instead of RL: proportional
   centring of the best vehicle box, then zoom towards the expected area
-  ``a_e``; zoom out when nothing is detected.
+  ``a_e``; zoom out when nothing is detected;
+* ``oracle``: the same controller steering by the ground-truth target box
+  (privileged information): the upper bound a learned policy is read against.
 
 ``dqn`` loads an SB3 DQN checkpoint (the shipped default, or ``dqn:PATH``).
 """
@@ -19,11 +21,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from scenes.camera import PTZCommand
+from scenes.camera import PTZCommand, look_at_angles
 from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
-__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
+__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
@@ -98,14 +100,18 @@ class ServoPolicy:
         s_x, s_y, s_a = (float(v) for v in obs[:3])
         if s_a <= 0:  # nothing detected: widen the view
             return int(PTZCommand.ZOOM_OUT)
-        dx, dy = abs(s_x) / self.dead_zone[0], abs(s_y) / self.dead_zone[1]
-        if max(dx, dy) > 1.0:
-            if dx >= dy:
-                return int(PTZCommand.RIGHT if s_x > 0 else PTZCommand.LEFT)
-            return int(PTZCommand.DOWN if s_y > 0 else PTZCommand.UP)
+        zoom = float(info.get("zoom", self.camera.zoom_min)) if info else self.camera.zoom_min
+        return self._steer(s_x, s_y, s_a / self.G, zoom)
+
+    def _steer(self, s_x: float, s_y: float, a: float, zoom: float) -> int:
+        """Centre (outside the dead zones), then zoom towards ``a_e``, then hold.
+
+        :param a: the box's area ratio.
+        """
+        centre = self._centre(s_x, s_y)
+        if centre is not None:
+            return centre
         cam = self.camera
-        zoom = float(info.get("zoom", cam.zoom_min)) if info else cam.zoom_min
-        a = s_a / self.G
         if zoom < cam.zoom_max and a * cam.zoom_area_factor(zoom) ** self.margin < self.a_e:
             return int(PTZCommand.ZOOM_IN)
         if zoom > cam.zoom_min:
@@ -113,6 +119,82 @@ class ServoPolicy:
             if a / cam.zoom_area_factor(z_out) ** self.margin > self.a_e:
                 return int(PTZCommand.ZOOM_OUT)
         return int(PTZCommand.STAY)
+
+    def _centre(self, s_x: float, s_y: float) -> int | None:
+        """The pan or tilt action that centres a box at (s_x, s_y), or None inside the dead zones."""
+        dx, dy = abs(s_x) / self.dead_zone[0], abs(s_y) / self.dead_zone[1]
+        if max(dx, dy) <= 1.0:
+            return None
+        if dx >= dy:
+            return int(PTZCommand.RIGHT if s_x > 0 else PTZCommand.LEFT)
+        return int(PTZCommand.DOWN if s_y > 0 else PTZCommand.UP)
+
+
+_MAX_AREA = 0.25  # the oracle zooms past a_e at most until the box covers a quarter of the frame
+
+
+class OraclePolicy(ServoPolicy):
+    """The upper bound: steers by the ground-truth target box (privileged information).
+
+    Like ``servo`` (the same dead zones from the camera's steps), but it sees the
+    target's true box whatever the detector says, and turns towards the target
+    when it is out of view. It zooms to the expected area ``a_e``; if the
+    detector is not sure there (confidence at most ``success_conf``) it keeps
+    zooming while each zoom-in raises the confidence, up to a box covering a
+    quarter of the frame, and holds. A learned policy is read against it.
+
+    :param success_conf: the success rule's confidence threshold.
+    """
+
+    name = "oracle"
+
+    def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6,
+                 success_conf: float = 0.9):
+        super().__init__(camera, a_e, G, margin)
+        self.success_conf = success_conf
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        self._last_conf: float | None = None
+        self._zoomed_past_a_e = False  # the last action zoomed in beyond a_e
+        self._zooming_helps = True
+
+    def act(self, obs, info) -> int:
+        cam = self.camera
+        zoom = float(info.get("zoom", cam.zoom_min))
+        conf = float(info.get("confidence", 0.0))
+        if self._zoomed_past_a_e and self._last_conf is not None and conf <= self._last_conf:
+            self._zooming_helps = False  # for the rest of the episode
+        self._zoomed_past_a_e = False
+        self._last_conf = conf
+        box = info.get("gt_box")
+        if box is None:  # out of view: turn towards where the target is
+            return self._turn_towards(info)
+        x0, y0, x1, y1 = (float(v) for v in box)
+        w, h = cam.width, cam.height
+        s_x, s_y = ((x0 + x1) / 2 - w / 2) / (w / 2), ((y0 + y1) / 2 - h / 2) / (h / 2)
+        a = (x1 - x0) * (y1 - y0) / (w * h)
+        centre = self._centre(s_x, s_y)
+        if centre is not None:
+            return centre
+        grows = cam.zoom_area_factor(zoom) ** self.margin
+        if zoom < cam.zoom_max and a * grows < self.a_e:
+            return int(PTZCommand.ZOOM_IN)
+        if zoom < cam.zoom_max and conf <= self.success_conf and self._zooming_helps and a * grows < _MAX_AREA:
+            self._zoomed_past_a_e = True
+            return int(PTZCommand.ZOOM_IN)
+        if zoom > cam.zoom_min and a > _MAX_AREA:
+            return int(PTZCommand.ZOOM_OUT)
+        return int(PTZCommand.STAY)
+
+    @staticmethod
+    def _turn_towards(info) -> int:
+        pan, tilt = look_at_angles(info["camera_xyz"], info["target_xyz"])
+        d_pan = (pan - float(info["pan"]) + 180.0) % 360.0 - 180.0
+        d_tilt = tilt - float(info["tilt"])
+        if abs(d_pan) >= abs(d_tilt):
+            return int(PTZCommand.LEFT if d_pan > 0 else PTZCommand.RIGHT)
+        return int(PTZCommand.UP if d_tilt > 0 else PTZCommand.DOWN)
 
 
 class DQNPolicy:
@@ -143,7 +225,7 @@ class DQNPolicy:
 
 #: name -> shipped DQN policies (folders under harness/shipped_policies/)
 _SHIPPED = {"dqn": "dqn", "dqn-no-rthres": "dqn_no_rthres", "dqn-no-rpos": "dqn_no_rpos", "dqn-no-rcon": "dqn_no_rcon"}
-POLICY_NAMES = ("static", "random", "servo", *_SHIPPED)
+POLICY_NAMES = ("static", "random", "servo", "oracle", *_SHIPPED)
 
 
 def make_policy(name: str, seed: int = 0) -> Policy:
@@ -154,6 +236,8 @@ def make_policy(name: str, seed: int = 0) -> Policy:
         return RandomPolicy(seed)
     if name == "servo":
         return ServoPolicy()
+    if name == "oracle":
+        return OraclePolicy()
     if name in _SHIPPED:
         return DQNPolicy(POLICIES_DIR / _SHIPPED[name], name=name)
     if name.startswith("dqn:"):

@@ -64,3 +64,95 @@ def test_unknown_policy_and_bad_checkpoint(tmp_path):
     bad.write_bytes(b"not a zip file at all" * 100)
     with pytest.raises(PolicyError, match="could not load"):
         make_policy(f"dqn:{bad}")
+
+
+class _ConstantDetector:
+    """A detector stub: one fixed box at a fixed score, whatever the frame (env logic without weights)."""
+
+    name = "constant"
+
+    def __init__(self, score: float):
+        from detectors.base import Detections
+
+        self._dets = Detections([[150, 110, 170, 130]], [score], [0])
+
+    def detect(self, frame):
+        return self._dets
+
+
+def _run_oracle(spec, score=0.95, steps=60):
+    from harness.env import PTZEnv
+    from harness.policies import OraclePolicy
+
+    env = PTZEnv(detector=_ConstantDetector(score), reward={"success_steps": 10**6})  # no early end
+    policy = OraclePolicy(spec.camera)
+    obs, info = env.reset(seed=0, options={"scenario": spec})
+    actions = []
+    for _ in range(steps):
+        a = policy.act(obs, info)
+        actions.append(a)
+        obs, _, _, _, info = env.step(a)
+    return info, actions, policy
+
+
+def test_oracle_centres_the_true_box_at_the_expected_size_and_holds():
+    from scenes.spec import ScenarioSpec
+
+    spec = ScenarioSpec(seed=4, route="far", hour=12.0, aim_offset_frac=0.8)
+    info, actions, policy = _run_oracle(spec)
+    x0, y0, x1, y1 = info["gt_box"]
+    cam = spec.camera
+    s_x, s_y = ((x0 + x1) / 2 - cam.width / 2) / (cam.width / 2), ((y0 + y1) / 2 - cam.height / 2) / (cam.height / 2)
+    assert abs(s_x) <= policy.dead_zone[0] and abs(s_y) <= policy.dead_zone[1]
+    a = (x1 - x0) * (y1 - y0) / (cam.width * cam.height)
+    f = cam.zoom_area_factor(info["zoom"])
+    assert policy.a_e / f <= a <= policy.a_e * f  # within one zoom step of a_e: the detector is sure, no need to go on
+    assert set(actions[-15:]) == {PTZCommand.STAY}  # settled, no oscillation
+
+
+class _RisingDetector(_ConstantDetector):
+    """Unsure, and a little surer on every frame: as if each zoom-in helped."""
+
+    def __init__(self):
+        super().__init__(0.5)
+        self.calls = 0
+
+    def detect(self, frame):
+        from detectors.base import Detections
+
+        self.calls += 1
+        return Detections(self._dets.boxes, [min(0.5 + 0.005 * self.calls, 0.89)], [0])
+
+
+def _area(info, cam):
+    x0, y0, x1, y1 = info["gt_box"]
+    return (x1 - x0) * (y1 - y0) / (cam.width * cam.height)
+
+
+def test_oracle_finds_a_target_out_of_view():
+    from scenes.camera import look_at_angles
+    from scenes.spec import ScenarioSpec
+
+    base = ScenarioSpec(seed=2, route="medium", hour=12.0)
+    pan, tilt = look_at_angles([0, 0, base.camera.mount_height_m], [80.0, base.along_m, 0.8])
+    lost = base.model_copy(update={"initial_pan_deg": pan + 12.0, "initial_tilt_deg": tilt})  # 0.8 of the view away
+    info, _, _ = _run_oracle(lost)
+    assert info["gt_box"] is not None
+
+
+def test_oracle_zooms_past_a_e_only_while_confidence_rises():
+    from harness.env import PTZEnv
+    from harness.policies import OraclePolicy
+    from scenes.spec import ScenarioSpec
+
+    spec = ScenarioSpec(seed=5, route="far", hour=12.0, aim_offset_frac=0.0)
+    cam = spec.camera
+    flat, _, policy = _run_oracle(spec, score=0.5)  # unsure and never surer: one try past a_e, then hold
+    f = cam.zoom_area_factor(flat["zoom"])
+    assert _area(flat, cam) <= policy.a_e * f**2
+    env = PTZEnv(detector=_RisingDetector(), reward={"success_steps": 10**6})
+    oracle = OraclePolicy(cam)
+    obs, info = env.reset(seed=0, options={"scenario": spec})
+    for _ in range(60):
+        obs, _, _, _, info = env.step(oracle.act(obs, info))
+    assert _area(info, cam) > 2.5 * policy.a_e  # kept zooming while it helped
