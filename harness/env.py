@@ -181,6 +181,7 @@ class PTZEnv(gym.Env):
         self.streak = 0
         self.total_reward = 0.0
         self.frame = self.world.initialize(spec)
+        self._world_state = self.world.snapshot()
         obs, info = self._observe()
         return self._obs(obs, None), info
 
@@ -188,8 +189,11 @@ class PTZEnv(gym.Env):
         action = int(action)
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in Discrete(7)")
+        # another env in this process may have laid out its own scenario since: put ours back
+        self.world.restore(self._world_state)
         self.world.step(action)
         self.frame = self.world.render()
+        self._world_state = self.world.snapshot()
         self.steps += 1
         state, info = self._observe()
         cfg = self.reward_cfg

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from .atmosphere import Lighting, composite_weather, fog_coefficient, lighting_for
 from .static_world import LAMP_POSITIONS as _LAMPS, build_static_world
-from .camera import PTZCamera, PTZCommand, look_at_angles
+from .camera import PTZCamera, PTZCommand, PTZState, look_at_angles
 from .routes import ROAD_HALF_LENGTH_M, Route, route_for
 from .sensor import apply_sensor
 from .shadows import contact_shadow_mask, ground_shade, ground_shadow_mask, hull_vertices, model_to_world
@@ -31,7 +31,7 @@ from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, Sce
 from .vehicles import Model, build_model
 from .errors import UserError
 
-__all__ = ["World", "Frame", "GroundTruth", "RenderDeviceError", "render_device_summary"]
+__all__ = ["World", "WorldState", "Frame", "GroundTruth", "RenderDeviceError", "render_device_summary"]
 
 #: where World.render's time goes (see World.timings): scene set-up and lights in Python,
 #: SAPIEN's render, reading the pictures back, the sky/weather/sensor composite, ground truth
@@ -94,6 +94,17 @@ class _Instance:
             self.render_body.enable() if visible else self.render_body.disable()
 
 
+@dataclass
+class WorldState:
+    """One moment of an episode (see :meth:`World.snapshot`)."""
+
+    layout_id: int
+    spec: ScenarioSpec
+    time_s: float
+    frame_index: int
+    ptz: PTZState
+
+
 class World:
     """One SAPIEN scene reconfigured per scenario.
 
@@ -114,7 +125,10 @@ class World:
         self.spec: ScenarioSpec | None = None
         self.time_s = 0.0
         self.frame_index = 0
+        self.layout_id = 0  # changes whenever a scenario is laid out
         self.reset_timings()
+
+    _layouts = 0  # layout ids are unique across every world of the process
 
     # --- build once --------------------------------------------------------
     def build(self) -> "World":
@@ -226,8 +240,38 @@ class World:
     # --- per episode ---------------------------------------------------------
     def initialize(self, spec: ScenarioSpec) -> Frame:
         """Lay out a scenario and return its first frame."""
+        self._lay_out(spec)
+        return self.render()
+
+    def snapshot(self) -> "WorldState":
+        """Everything :meth:`restore` needs to put this moment of the episode back."""
+        st = self.ptz.state
+        return WorldState(self.layout_id, self.spec, self.time_s, self.frame_index, PTZState(st.pan_deg, st.tilt_deg, st.zoom))
+
+    def restore(self, state: "WorldState") -> None:
+        """Put an episode back as :meth:`snapshot` saw it, if another user re-laid the world out since.
+
+        Several envs in one process share one world (building it costs seconds); an env
+        restores its episode before it steps, so that, say, an evaluation env's episode
+        does not run on under a training episode in progress.
+        """
+        if state.layout_id == self.layout_id:
+            return
+        self._lay_out(state.spec)
+        self.time_s, self.frame_index = state.time_s, state.frame_index
+        p = state.ptz
+        self.ptz.state = PTZState(p.pan_deg, p.tilt_deg, p.zoom)
+        self._place_objects()
+        self.layout_id = state.layout_id = self._next_layout_id()
+
+    def _next_layout_id(self) -> int:
+        World._layouts += 1
+        return World._layouts
+
+    def _lay_out(self, spec: ScenarioSpec) -> None:
         if self.scene is None:
             self.build()
+        self.layout_id = self._next_layout_id()
         self.spec = spec
         rng = np.random.default_rng(spec.seed)
         self._rng = rng
@@ -270,7 +314,6 @@ class World:
         pan = spec.initial_pan_deg if spec.initial_pan_deg is not None else pan0 + rng.uniform(-off, off) * hfov / 2
         tilt = spec.initial_tilt_deg if spec.initial_tilt_deg is not None else tilt0 + rng.uniform(-off, off) * vfov / 2
         self.ptz.reset(pan, tilt, spec.initial_zoom)
-        return self.render()
 
     @property
     def hour(self) -> float:

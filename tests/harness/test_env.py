@@ -121,3 +121,26 @@ def test_info_success_marks_the_step_that_meets_the_rule():
     e2 = PTZEnv(detector=_SureDetector(0.5), reward={"max_steps": 4})
     e2.reset(seed=0, options={"scenario": ScenarioSpec(route="near", hour=12.0)})
     assert not any(e2.step(6)[4]["success"] for _ in range(4))
+
+
+def test_envs_sharing_a_world_do_not_disturb_each_other(world):
+    """An evaluation env laying out its scenario mid-episode must not change the training env's episode."""
+    a_spec = ScenarioSpec(seed=3, route="drive", speed_level=3, hour=10.0)
+    b_spec = ScenarioSpec(seed=8, route="far", hour=20.0)
+    actions = [0, 4, 6, 2, 5, 1]
+    alone = PTZEnv(detector=_SureDetector(0.95), world=world)
+    alone.reset(seed=0, options={"scenario": a_spec})
+    expected = [alone.step(a)[4]["gt_box"] for a in actions]
+    frames = [alone.frame.rgb.copy()]
+    a = PTZEnv(detector=_SureDetector(0.95), world=world)
+    b = PTZEnv(detector=_SureDetector(0.95), world=world)
+    a.reset(seed=0, options={"scenario": a_spec})
+    got = []
+    for i, act in enumerate(actions):
+        if i == 2:
+            b.reset(seed=0, options={"scenario": b_spec})  # lays the world out for another scenario
+        got.append(a.step(act)[4]["gt_box"])
+        b.step(6) if i >= 2 else None
+    boxes = lambda bs: [None if b is None else tuple(float(v) for v in b) for b in bs]  # noqa: E731
+    assert boxes(got) == boxes(expected) and any(b is not None for b in got)
+    assert np.array_equal(a.frame.rgb, frames[0])
