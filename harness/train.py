@@ -167,6 +167,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         try:
             model = DQN.load(str(ckpt), env=env, device="cpu")
         except Exception as e:  # noqa: BLE001
+            env.close()
             raise ValueError(f"could not load checkpoint {ckpt}: {e}") from e
         buffer = ckpt.with_name(ckpt.stem.replace("dqn_", "dqn_replay_buffer_") + ".pkl")
         if buffer.is_file():
@@ -206,7 +207,10 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
             save_replay_buffer=True,
         )
     ]
+    eval_env = None
     if cfg.eval_every > 0:
+        # in-process with one training env, it shares that env's world: each env restores its own
+        # episode before it steps (World.restore), so evaluation cannot disturb training
         eval_cfg = DQNConfig(**{**asdict(cfg), "n_envs": 1})
         eval_env = make_vec_env(eval_cfg, offset=10_000)
         callbacks.append(
@@ -214,15 +218,19 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
                          log_path=str(run / "eval"), best_model_save_path=str(run / "best"), deterministic=True)
         )
     t0 = time.time()
-    model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), progress_bar=progress,
-                reset_num_timesteps=ckpt is None, tb_log_name="dqn")
+    try:
+        model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), progress_bar=progress,
+                    reset_num_timesteps=ckpt is None, tb_log_name="dqn")
+    finally:  # every env is closed on every path (worker processes included)
+        if eval_env is not None:
+            eval_env.close()
+        env.close()
     elapsed = time.time() - t0
     final = run / "policy.zip"
     model.save(str(final))
     (run / "training.json").write_text(json.dumps(
         {"num_timesteps": int(model.num_timesteps), "seconds_this_run": round(elapsed, 1),
          "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None}, indent=2))
-    env.close()
     return final
 
 
