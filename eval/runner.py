@@ -82,10 +82,25 @@ def _local_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver")) as pool:
-        futures = [pool.submit(run_episode, job) for job in jobs]
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver"))
+    futures = [pool.submit(run_episode, job) for job in jobs]
+    failure, handed_on = None, set()
+    try:
         for fut in as_completed(futures):
+            if fut.exception() is not None:
+                failure = fut.exception()
+                break
+            handed_on.add(fut)
             yield fut.result()
+    finally:
+        # on a failure (or an interrupt) queued episodes are cancelled, not run to be thrown away;
+        # the ones already running finish, and their results are still handed on below
+        pool.shutdown(wait=True, cancel_futures=True)
+    if failure is not None:
+        for fut in futures:
+            if fut not in handed_on and fut.done() and not fut.cancelled() and fut.exception() is None:
+                yield fut.result()
+        raise failure
 
 
 def _ray_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:

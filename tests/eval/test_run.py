@@ -50,3 +50,23 @@ def test_resume_after_kill_gives_the_same_tables(tmp_path):
     a = [t.markdown() for t in build_tables(read_results(full))]
     b = [t.markdown() for t in build_tables(read_results(killed))]
     assert a == b and len(read_results(killed)) == 6
+
+
+def test_a_failing_episode_cancels_the_queue_and_keeps_finished_results(tmp_path):
+    """With workers, one bad episode stops the run without running (and discarding) every queued one."""
+    from dataclasses import replace
+
+    from eval.runner import _local_pool, plan_jobs
+    from eval.suite import expand_suite, load_suite
+
+    logs = tmp_path / "episodes"  # every episode that runs leaves its log here
+    jobs = plan_jobs(expand_suite(load_suite("smoke")), "quick", None, None, log_dir=logs)
+    bad = replace(jobs[0], id="bad", scenario_json="{not json")
+    queue = [bad] + [replace(j, id=f"{j.id}/{k}") for k in range(4) for j in jobs]  # 1 bad + 12 good
+    got = []
+    with pytest.raises(Exception):
+        for result in _local_pool(queue, workers=2):
+            got.append(result["id"])
+    ran = {p.name.split(".")[0] for p in logs.rglob("*.mcap")} if logs.exists() else set()
+    assert len(ran) < 6, ran  # the queue was cancelled: at most the episodes already running finished
+    assert len(got) == len(ran)  # and those were handed on, not thrown away
