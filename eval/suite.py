@@ -44,6 +44,15 @@ class CellSpec(_Strict):
     distribution: dict = Field(default_factory=dict, description="ScenarioDistribution overrides for the drawn fields")
     aim: Literal["target", "decoy", "away"] = "target"
 
+    @field_validator("distribution")
+    @classmethod
+    def _known_distribution_keys(cls, v: dict) -> dict:
+        from harness.env import ScenarioDistribution
+        from harness.train import check_fields
+
+        check_fields(ScenarioDistribution, v, "distribution")
+        return v
+
 
 class SuiteSpec(_Strict):
     name: str

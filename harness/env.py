@@ -7,12 +7,13 @@ milliseconds.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any, Optional
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from pydantic import ConfigDict
+from pydantic.dataclasses import dataclass as validated_dataclass
 
 from detectors.base import VEHICLE, Detections, Detector
 from scenes.camera import PTZCommand
@@ -37,9 +38,12 @@ def shared_world():
     return _WORLD
 
 
-@dataclass
+@validated_dataclass(config=ConfigDict(extra="forbid"))
 class ScenarioDistribution:
-    """What ``reset`` draws scenarios from when it is not given one."""
+    """What ``reset`` draws scenarios from when it is not given one.
+
+    Validated when built: an unknown key or a value of the wrong type fails with the key named.
+    """
 
     hours: tuple[float, float] = (0.0, 24.0)
     weathers: tuple[str, ...] = ("clear", "overcast", "fog", "rain", "snow")

@@ -23,12 +23,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pydantic import ConfigDict
+from pydantic.dataclasses import dataclass as validated_dataclass
+
 __all__ = ["RewardConfig", "RewardTerms", "area_error", "comprf", "completion_bonus"]
 
 
-@dataclass(frozen=True)
+@validated_dataclass(frozen=True, config=ConfigDict(extra="forbid"))
 class RewardConfig:
-    """COMPRF weights, threshold, episode rules and ablation switches."""
+    """COMPRF weights, threshold, episode rules and ablation switches.
+
+    Validated when built: an unknown key or a value of the wrong type fails with the key named.
+    """
 
     w_pos: float = 0.7
     """w1, weight of the position/size term"""

@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["DQNConfig", "load_config", "train", "latest_checkpoint", "ship_policy"]
+__all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy"]
 
 
 @dataclass
@@ -72,6 +72,35 @@ class DQNConfig:
             raise ValueError(f"gamma: must be in [0, 1], got {self.gamma}")
         if not 0 <= self.exploration_eps <= 1:
             raise ValueError(f"exploration_eps: must be in [0, 1], got {self.exploration_eps}")
+        # the nested overrides are checked now, not as a TypeError deep inside the first env
+        from .env import ScenarioDistribution
+        from .reward import RewardConfig
+
+        for key, cls in (("reward", RewardConfig), ("scenarios", ScenarioDistribution)):
+            check_fields(cls, getattr(self, key), key)
+
+
+def check_fields(cls, data: Any, where: str) -> None:
+    """Build ``cls(**data)`` to validate it; a bad key or value fails as a ValueError naming ``where.key``."""
+    from pydantic import ValidationError
+
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected a mapping of keys to values, got {data!r}")
+    try:
+        cls(**data)
+    except ValidationError as e:
+        problems = []
+        for err in e.errors():
+            key = ".".join(str(p) for p in err["loc"])
+            if err["type"] == "unexpected_keyword_argument":
+                import difflib
+                from dataclasses import fields as dc_fields
+
+                close = difflib.get_close_matches(key, [f.name for f in dc_fields(cls)], n=1)
+                problems.append(f"{where}.{key}: unknown key" + (f" (did you mean '{where}.{close[0]}'?)" if close else ""))
+            else:
+                problems.append(f"{where}.{key}: {err['msg']} (got {err.get('input')!r})")
+        raise ValueError("; ".join(problems)) from None
 
 
 def _coerce(value: str) -> Any:

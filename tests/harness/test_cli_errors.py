@@ -55,3 +55,14 @@ def test_no_render_device(capsys, monkeypatch):
 
     monkeypatch.setattr(sapien, "Scene", no_device)
     _fails_with(capsys, ["scenes", "bench", "--frames", "1"], "could not start a renderer", "lavapipe")
+
+
+def test_nested_training_overrides_are_checked_on_load(capsys, tmp_path):
+    _fails_with(capsys, ["train", "reward.use_poss=false", f"out={tmp_path / 't'}"], "reward.use_poss", "unknown key", "use_pos")
+    _fails_with(capsys, ["train", "scenarios.decoy_prob=lots", f"out={tmp_path / 't'}"], "scenarios.decoy_prob")
+
+
+def test_suite_cell_distribution_is_checked_on_load(capsys, tmp_path):
+    suite = tmp_path / "bad.yaml"
+    suite.write_text("name: bad\ntable: smoke\ncells:\n  - {name: c, distribution: {weather: [clear]}}\n")
+    _fails_with(capsys, ["run", str(suite), "--out", str(tmp_path / "r")], "distribution.weather", "did you mean")
