@@ -107,20 +107,36 @@ def _coerce(value: str) -> Any:
     return yaml.safe_load(value)
 
 
+def _merge(base: dict, over: dict) -> dict:
+    """``over`` on top of ``base``; nested mappings (``reward``, ``scenarios``) merge key by key."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _read_config(p: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """A YAML config; ``base: FILE`` (relative to it) names a config it overrides."""
+    if not p.is_file():
+        raise FileNotFoundError(f"config file not found: {p}")
+    if p.resolve() in seen:
+        raise ValueError(f"{p}: 'base' configs form a loop")
+    loaded = yaml.safe_load(p.read_text()) or {}
+    if not isinstance(loaded, dict):
+        raise ValueError(f"{p}: a config file must hold a mapping of keys to values")
+    base = loaded.pop("base", None)
+    if base is None:
+        return loaded
+    return _merge(_read_config(p.parent / str(base), (*seen, p.resolve())), loaded)
+
+
 def load_config(path: Path | str | None = None, overrides: list[str] | None = None) -> DQNConfig:
     """A config from a YAML file plus ``key=value`` overrides (values parsed as YAML).
 
+    A file may start from another (``base: dqn.yaml``) and override some of its keys.
     Unknown keys fail with the key named.
     """
-    data: dict[str, Any] = {}
-    if path is not None:
-        p = Path(path)
-        if not p.is_file():
-            raise FileNotFoundError(f"config file not found: {p}")
-        loaded = yaml.safe_load(p.read_text()) or {}
-        if not isinstance(loaded, dict):
-            raise ValueError(f"{p}: a config file must hold a mapping of keys to values")
-        data.update(loaded)
+    data: dict[str, Any] = _read_config(Path(path)) if path is not None else {}
     for item in overrides or []:
         if "=" not in item:
             raise ValueError(f"override {item!r} must look like key=value")

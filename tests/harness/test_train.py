@@ -47,3 +47,15 @@ def test_corrupt_checkpoint_is_reported(tmp_path):
     (ckpt / "dqn_100_steps.zip").write_bytes(b"garbage" * 200)
     with pytest.raises(ValueError, match="could not load checkpoint"):
         train(_cfg(tmp_path, 200), resume=True, progress=False)
+
+
+def test_ablation_configs_are_the_base_plus_one_override():
+    from dataclasses import asdict
+
+    from harness.train import load_config
+
+    base = asdict(load_config("harness/configs/dqn.yaml"))
+    for name, key in (("rcon", "use_con"), ("rpos", "use_pos"), ("rthres", "use_threshold")):
+        cfg = asdict(load_config(f"harness/configs/dqn_no_{name}.yaml"))
+        differ = {k for k in base if base[k] != cfg[k]}
+        assert differ == {"reward", "out"} and cfg["reward"] == {key: False}
