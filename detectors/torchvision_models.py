@@ -87,6 +87,8 @@ def read_state(weights: Path | str) -> dict:
         for k, q in saved.get("int8", {}).items():
             scale = saved["int8_scale"][k].float()
             state[k] = (q.float().reshape(q.shape[0], -1) * scale[:, None]).reshape(q.shape)
+        if "order" in saved:  # the model's own tensor order: transfer_backbone walks it
+            state = {k: state[k] for k in saved["order"]}
     except DetectorError:
         raise
     except Exception as e:  # noqa: BLE001 - any failure means unusable weights
@@ -247,7 +249,8 @@ def save_compact(weights: Path | str, out: Path | str) -> Path:
     import torch
 
     plain, q8, scales = {}, {}, {}
-    for k, v in read_state(weights).items():
+    state = read_state(weights)
+    for k, v in state.items():
         if v.is_floating_point() and v.dim() >= 2 and v.numel() >= 4096:
             rows = v.float().reshape(v.shape[0], -1)
             scale = rows.abs().amax(1).clamp_min(1e-12) / 127.0
@@ -255,5 +258,5 @@ def save_compact(weights: Path | str, out: Path | str) -> Path:
             scales[k] = scale.half()
         else:
             plain[k] = v.half() if v.is_floating_point() else v
-    torch.save({"model": plain, "int8": q8, "int8_scale": scales}, str(out))
+    torch.save({"model": plain, "int8": q8, "int8_scale": scales, "order": list(state)}, str(out))
     return Path(out)

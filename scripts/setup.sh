@@ -81,8 +81,10 @@ export MPLBACKEND=Agg
 mkdir -p "$YOLO_CONFIG_DIR"
 
 # --- 4. derived weights ------------------------------------------------------------------
-# Faster R-CNN's ONNX file is too large to commit; export it from the shipped weights.
-if [ -f "$ROOT/detectors/weights/frcnn.pt" ] && [ ! -f "$ROOT/detectors/weights/frcnn.onnx" ]; then
+# Faster R-CNN's ONNX file is too large to commit; export it from the shipped weights
+# (again whenever those are newer than the export, e.g. after a pull that retrained them).
+W="$ROOT/detectors/weights"
+if [ -f "$W/frcnn.pt" ] && { [ ! -f "$W/frcnn.onnx" ] || [ "$W/frcnn.pt" -nt "$W/frcnn.onnx" ]; }; then
   say "exporting detectors/weights/frcnn.onnx from frcnn.pt"
   mkdir -p "$ROOT/.cache"
   if ! (cd "$ROOT" && "$VENV/bin/python" -m harness.cli detectors export frcnn >/dev/null 2>"$ROOT/.cache/frcnn-export.log"); then

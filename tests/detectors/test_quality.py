@@ -61,8 +61,8 @@ def test_large_decoys_are_not_called_vehicle(world, name, kind):
     det = make_detector(name)
     pan, tilt = look_at_angles(world.ptz.position(), [41.8, 0.0, 0.9])
     scores = []
-    for i, zoom in enumerate((3.0, 4.0)):  # the wide camera: the decoy 40 m away fills a fifth of the frame
-        spec = ScenarioSpec(seed=9100 + i, hour=11.0, route="near", along_m=90.0, initial_zoom=zoom, camera=WIDE,
+    for i, zoom in enumerate((1.0, 1.5)):  # the camera's widest view and a little closer: the decoy fills a third of it
+        spec = ScenarioSpec(seed=9100 + i, hour=11.0, route="near", along_m=90.0, initial_zoom=zoom,
                             decoys=[DecoySpec(kind=kind, route="near", along_m=0.0)], initial_pan_deg=pan, initial_tilt_deg=tilt)
         f = world.initialize(spec)
         decoy = next(o for o in f.objects if o.cls == "decoy")

@@ -55,13 +55,15 @@ def test_unknown_trainable_and_missing_dataset(tmp_path):
 def test_frcnn_backbone_starts_from_ssdlite():
     import torch
 
-    ssd = torch.load(str(WEIGHTS_DIR / "ssdlite.pt"), map_location="cpu", weights_only=True)["model"]
+    from detectors.torchvision_models import read_state
+
+    ssd = read_state(WEIGHTS_DIR / "ssdlite.pt")  # plain or compact: the same float tensors
     model = build_model("frcnn")
     first = model.state_dict()["backbone.body.0.0.weight"].clone()
     n = transfer_backbone(model, WEIGHTS_DIR / "ssdlite.pt")
     assert n > 100
     got = model.state_dict()["backbone.body.0.0.weight"]
-    assert torch.equal(got, ssd["backbone.features.0.0.0.weight"]) and not torch.equal(got, first)
+    assert torch.equal(got, ssd["backbone.features.0.0.0.weight"].float()) and not torch.equal(got, first)
 
 
 def test_backbone_from_is_checked(tmp_path):
