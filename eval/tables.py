@@ -128,11 +128,11 @@ def _cells(results, suite):
     return order
 
 
-def table1(results) -> Table | None:
-    res = [r for r in results if r["suite"] == "confidence"]
+def table1(results, suite: str = "confidence") -> Table | None:
+    res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
-    pols = _policies(res, "confidence")
+    pols = _policies(res, suite)
     main = _primary(pols)
     header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + [f"gain with {main or 'a learned policy'}", "paper alone", "paper + method"]
     t = Table("table1", "Table 1: detection confidence, detector alone vs detector + policy (mean ± std [95% CI] (n))", header)
@@ -197,17 +197,17 @@ def _reward_table(results, suite, key, title, ref_key, goal=285.0) -> Table | No
     return t
 
 
-def table3(results) -> Table | None:
-    res = [r for r in results if r["suite"] == "false-target"]
+def table3(results, suite: str = "false-target") -> Table | None:
+    res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
-    pols = _policies(res, "false-target")
+    pols = _policies(res, suite)
     main = _primary(pols)
     who = main or "learned policy"
     header = ["false target"] + [f"{p}: judged false" for p in pols] + [f"{who}: taken for a vehicle at the start", f"{who}: judged false at step (median)", "paper"]
     t = Table("table3", "Table 3: false targets (judged false = no vehicle box of 0.5+ on the decoy in the last 20 steps)", header)
     short = []
-    for cell in _cells(res, "false-target"):
+    for cell in _cells(res, suite):
         row = [cell]
         for p in pols:
             sel = _by(res, cell=cell, policy=p)
@@ -225,13 +225,13 @@ def table3(results) -> Table | None:
     return t
 
 
-def table4(results) -> Table | None:
-    res = [r for r in results if r["suite"] == "ablation"]
+def table4(results, suite: str = "ablation") -> Table | None:
+    res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
-    pols = _policies(res, "ablation")
+    pols = _policies(res, suite)
     main = _primary(pols)
-    cells = _cells(res, "ablation")
+    cells = _cells(res, suite)
     header = ["policy"] + [f"{c}: success" for c in cells]
     t = Table("table4", "Table 4: ablations, success rate (confidence > 0.9 for 20 consecutive actions)", header)
     short = []
@@ -251,14 +251,14 @@ def table4(results) -> Table | None:
     return t
 
 
-def cross_domain(results) -> Table | None:
-    res = [r for r in results if r["suite"] == "cross-domain"]
+def cross_domain(results, suite: str = "cross-domain") -> Table | None:
+    res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
-    pols = _policies(res, "cross-domain")
+    pols = _policies(res, suite)
     header = ["domain"] + [f"{p}: final confidence" for p in pols] + [f"{p}: success" for p in pols]
     t = Table("cross_domain", "Cross-domain: daylight vs night, fog and snow", header)
-    for c in _cells(res, "cross-domain"):
+    for c in _cells(res, suite):
         row = [c]
         row += [stat([r["final_conf"] for r in _by(res, cell=c, policy=p)]).fmt() for p in pols]
         row += [stat([float(r["success"]) for r in _by(res, cell=c, policy=p)]).fmt(pct=True) for p in pols]
@@ -266,36 +266,71 @@ def cross_domain(results) -> Table | None:
     return t
 
 
-def smoke(results) -> Table | None:
-    res = [r for r in results if r["suite"] == "smoke"]
+def smoke(results, suite: str = "smoke") -> Table | None:
+    res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
     t = Table("smoke", "Smoke run", ["policy", "steps", "final confidence", "R_total"])
-    for p in _policies(res, "smoke"):
+    for p in _policies(res, suite):
         sel = _by(res, policy=p)
         t.rows.append([p, str(sum(r["steps"] for r in sel)), stat([r["final_conf"] for r in sel]).fmt(), stat([r["R_total"] for r in sel]).fmt(1)])
     return t
 
 
-def build_tables(results: list[dict]) -> list[Table]:
-    tables = [
-        table1(results),
-        _reward_table(results, "distance", "table2_distance", "Table 2 (distance scene): R_total by route", "table2_distance"),
-        _reward_table(results, "speed", "table2_speed", "Table 2 (speed scene): R_total by speed level", "table2_speed"),
-        table3(results),
-        table4(results),
-        cross_domain(results),
-        smoke(results),
-    ]
-    return [t for t in tables if t is not None]
+#: a suite's ``table:`` key -> the function that builds that table for one suite's results
+_BUILDERS = {
+    "table1": table1,
+    "table2-distance": lambda res, suite: _reward_table(
+        res, suite, "table2_distance", "Table 2 (distance scene): R_total by route", "table2_distance"),
+    "table2-speed": lambda res, suite: _reward_table(
+        res, suite, "table2_speed", "Table 2 (speed scene): R_total by speed level", "table2_speed"),
+    "table3": table3,
+    "table4": table4,
+    "cross-domain": cross_domain,
+    "smoke": smoke,
+}
+#: the table of each shipped suite, for results written without the run's plan
+_DEFAULT_TABLES = {"confidence": "table1", "distance": "table2-distance", "speed": "table2-speed",
+                   "false-target": "table3", "ablation": "table4", "cross-domain": "cross-domain", "smoke": "smoke"}
 
 
-def write_tables(results: list[dict], out: Path | str) -> list[Path]:
-    """Write each table as Markdown, CSV and LaTeX, plus ``tables.md`` with all of them."""
+def build_tables(results: list[dict], tables: dict[str, str] | None = None) -> list[Table]:
+    """One table per suite in ``results``, chosen by the suite's ``table:`` key.
+
+    :param tables: suite name -> table key (a run's ``plan.json`` has it); suites not named
+        fall back to the shipped suites' tables.
+    """
+    mapping = {**_DEFAULT_TABLES, **(tables or {})}
+    suites = []
+    for r in results:
+        if r["suite"] not in suites:
+            suites.append(r["suite"])
+    order = list(_BUILDERS)
+    # in table order; of two suites behind one table, a shipped suite keeps the plain file name
+    suites.sort(key=lambda name: (order.index(mapping[name]) if mapping.get(name) in _BUILDERS else len(order),
+                                  name not in _DEFAULT_TABLES))
+    built, keys = [], set()
+    for name in suites:
+        builder = _BUILDERS.get(mapping.get(name, ""))
+        t = builder(results, name) if builder else None
+        if t is None:
+            continue
+        if t.key in keys:  # two suites behind one kind of table: keep both files
+            t.key = f"{t.key}_{name}"
+        keys.add(t.key)
+        built.append(t)
+    return built
+
+
+def write_tables(results: list[dict], out: Path | str, tables_by_suite: dict[str, str] | None = None) -> list[Path]:
+    """Write each table as Markdown, CSV and LaTeX, plus ``tables.md`` with all of them.
+
+    :param tables_by_suite: suite name -> ``table:`` key (see :func:`build_tables`).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    tables = build_tables(results)
+    tables = build_tables(results, tables_by_suite)
     for t in tables:
         for ext, text in (("md", t.markdown()), ("csv", t.csv()), ("tex", t.latex())):
             p = out / f"{t.key}.{ext}"

@@ -88,9 +88,9 @@ def test_run_with_a_policy_path_keys_its_goals_on_it(tmp_path):
     from harness.cli import main
     from harness.policies import POLICIES_DIR
 
-    suite = tmp_path / "distance.yaml"
+    suite = tmp_path / "far-only.yaml"
     suite.write_text(
-        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: [dqn]\nbaselines: [static]\n"
+        "name: far-only\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: [dqn]\nbaselines: [static]\n"
         "cells:\n  - {name: far, scenario: {route: far, hour: 12.0}, distribution: {weathers: [clear]}}\n"
         "episodes: {quick: 1, paper: 1}\nmax_steps: 5\nseed: 3\n"
     )
@@ -101,3 +101,15 @@ def test_run_with_a_policy_path_keys_its_goals_on_it(tmp_path):
     notes = written[0].read_text()
     # five steps cannot earn the success bonus: R_total is far below 285, and the note must say so
     assert "Falls short" in notes and "Met." not in notes
+
+
+def test_tables_follow_the_suites_table_key(results):
+    """A suite of any name gets the table its ``table:`` key names; an unknown suite gets none."""
+    renamed = [dict(r, suite="my-distance") if r["suite"] == "distance" else r for r in results]
+    keys = [t.key for t in build_tables(renamed)]
+    assert "table2_distance" not in keys and "table1" in keys  # no table: key known for 'my-distance'
+    tables = {t.key: t for t in build_tables(renamed, {"my-distance": "table2-distance"})}
+    assert tables["table2_distance"].rows[0][0] == "far" and "Met." in tables["table2_distance"].notes[0]
+    both = renamed + [r for r in results if r["suite"] == "distance"]
+    keys = [t.key for t in build_tables(both, {"my-distance": "table2-distance"})]
+    assert "table2_distance" in keys and "table2_distance_my-distance" in keys  # both kept
