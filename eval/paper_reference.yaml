@@ -26,3 +26,8 @@ table3:  # can the false target be judged false
 table4:  # success rates; our copy lost the check marks, so only the full model's row is attributable
   full_model: {near: 1.0, medium: 1.0, far: 0.7, move: 1.0, target lost: 0.3}
   note: "ablation rows in the paper: near 100/100/10/80%, medium 100/60/0%, far 70/0/80%, move 100/0/30%, target lost 30/100/0/0/60% (attribution to ablations not recoverable)"
+# The project's goals for each table, read against the numbers above
+goals:
+  table1_confidence: 0.95   # every detector + the learned policy, mean confidence
+  table2_R_total: 285.0     # the learned policy, every distance and speed level
+  table4_success: 0.9       # the full model, every scene

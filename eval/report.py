@@ -21,8 +21,8 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
         raise FileNotFoundError(f"no finished episodes in {run_dir / 'results.jsonl'}")
     out.mkdir(parents=True, exist_ok=True)
     plan = run_dir / "plan.json"
-    tables_by_suite = json.loads(plan.read_text()).get("tables") if plan.is_file() else None
-    write_tables(results, out, tables_by_suite)
+    plan_data = json.loads(plan.read_text()) if plan.is_file() else {}
+    write_tables(results, out, plan_data.get("tables"), plan_data.get("primary"))
     figures = write_plots(results, out)
     for name in ("run.json", "timing.json", "manifest.json"):
         if (run_dir / name).is_file() and run_dir.resolve() != out.resolve():

@@ -163,6 +163,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     todo = [j for j in jobs if j.id not in done]
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
                                                    "tables": {s.name: s.table for s in members},
+                                                   "primary": {s.name: policy or s.primary_policy for s in members},
                                                    "jobs": [asdict(j) | {"scenario_json": None} for j in jobs]}, indent=1))
     t0 = time.time()
     stream = _local_pool(todo, workers) if executor == "local" else _ray_pool(todo, workers)

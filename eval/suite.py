@@ -60,6 +60,8 @@ class SuiteSpec(_Strict):
     table: Literal["table1", "table2-distance", "table2-speed", "table3", "table4", "cross-domain", "smoke", "group"]
     detectors: list[str] = Field(default_factory=lambda: ["yolov8n-onnx"])
     policies: list[str] = Field(default_factory=lambda: ["dqn"])
+    primary_policy: Optional[str] = Field(None, description="the policy the table's goal is checked on (default: dqn; "
+                                          "a run's --policy replaces it)")
     baselines: list[str] = Field(default_factory=lambda: list(BASELINES))
     cells: list[CellSpec] = Field(default_factory=list)
     episodes: dict[Scale, int] = Field(default_factory=lambda: {"quick": 3, "paper": 10})

@@ -21,6 +21,7 @@ import yaml
 __all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER"]
 
 PAPER = yaml.safe_load((Path(__file__).resolve().parent / "paper_reference.yaml").read_text())
+GOALS = PAPER["goals"]  # the goal each table's note checks, beside the paper's numbers
 
 
 @dataclass
@@ -107,9 +108,15 @@ def _policies(results, suite):
     return learned + [p for p in ("servo", "random", "static") if p in order]
 
 
-def _primary(pols: list[str]) -> str | None:
-    """The policy a table's goal is checked on: ``dqn``, else the learned policy the run was given
-    (``dqn:PATH``), never an ablation or a baseline; None when the run has no learned policy."""
+def _primary(pols: list[str], named: str | None = None) -> str | None:
+    """The policy a table's goal is checked on.
+
+    ``named`` (the suite's ``primary_policy``, or the run's ``--policy``) if it was run;
+    otherwise ``dqn``, else the learned policy the run was given (``dqn:PATH``), never an
+    ablation or a baseline. None when that policy is not in the results ("not evaluated").
+    """
+    if named is not None:
+        return named if named in pols else None
     learned = [p for p in pols if p not in ("static", "random", "servo") and "-no-" not in p]
     return "dqn" if "dqn" in learned else (learned[0] if learned else None)
 
@@ -128,12 +135,12 @@ def _cells(results, suite):
     return order
 
 
-def table1(results, suite: str = "confidence") -> Table | None:
+def table1(results, suite: str = "confidence", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
     pols = _policies(res, suite)
-    main = _primary(pols)
+    main = _primary(pols, primary)
     header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + [f"gain with {main or 'a learned policy'}", "paper alone", "paper + method"]
     t = Table("table1", "Table 1: detection confidence, detector alone vs detector + policy (mean ± std [95% CI] (n))", header)
     gains, shortfalls = [], []
@@ -157,8 +164,8 @@ def table1(results, suite: str = "confidence") -> Table | None:
             g = (main_stat.mean - alone.mean) / alone.mean * 100
             gains.append(g)
             cells.append(f"{g:+.1f}%")
-            if main_stat.mean < 0.95:
-                shortfalls.append(f"{det} + {main} reaches {main_stat.mean:.3f} < 0.95")
+            if main_stat.mean < GOALS["table1_confidence"]:
+                shortfalls.append(f"{det} + {main} reaches {main_stat.mean:.3f} < {GOALS['table1_confidence']}")
         else:
             cells.append("–")
         ref = PAPER["table1"].get(PAPER["table1_match"].get(det, ""), None)
@@ -166,16 +173,17 @@ def table1(results, suite: str = "confidence") -> Table | None:
         t.rows.append(cells)
     if gains:
         t.notes.append(f"Average gain with {main}: {np.mean(gains):+.1f}% (paper: +{PAPER['table1']['average_improvement_pct']:.1f}%).")
-    t.notes.append(_goal(f"every detector + {main or 'policy'} at mean confidence 0.95 or more", main, shortfalls, "; "))
+    t.notes.append(_goal(f"every detector + {main or 'policy'} at mean confidence {GOALS['table1_confidence']} or more", main, shortfalls, "; "))
     return t
 
 
-def _reward_table(results, suite, key, title, ref_key, goal=285.0) -> Table | None:
+def _reward_table(results, suite, key, title, ref_key, primary=None) -> Table | None:
+    goal = GOALS["table2_R_total"]
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
     pols = _policies(res, suite)
-    main = _primary(pols)
+    main = _primary(pols, primary)
     header = ["scene"] + [f"{p}: R_total" for p in pols] + [f"{main or 'learned policy'} success", "paper R_total"]
     t = Table(key, title, header)
     short = []
@@ -197,12 +205,12 @@ def _reward_table(results, suite, key, title, ref_key, goal=285.0) -> Table | No
     return t
 
 
-def table3(results, suite: str = "false-target") -> Table | None:
+def table3(results, suite: str = "false-target", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
     pols = _policies(res, suite)
-    main = _primary(pols)
+    main = _primary(pols, primary)
     who = main or "learned policy"
     header = ["false target"] + [f"{p}: judged false" for p in pols] + [f"{who}: taken for a vehicle at the start", f"{who}: judged false at step (median)", "paper"]
     t = Table("table3", "Table 3: false targets (judged false = no vehicle box of 0.5+ on the decoy in the last 20 steps)", header)
@@ -225,12 +233,12 @@ def table3(results, suite: str = "false-target") -> Table | None:
     return t
 
 
-def table4(results, suite: str = "ablation") -> Table | None:
+def table4(results, suite: str = "ablation", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
     pols = _policies(res, suite)
-    main = _primary(pols)
+    main = _primary(pols, primary)
     cells = _cells(res, suite)
     header = ["policy"] + [f"{c}: success" for c in cells]
     t = Table("table4", "Table 4: ablations, success rate (confidence > 0.9 for 20 consecutive actions)", header)
@@ -241,17 +249,17 @@ def table4(results, suite: str = "ablation") -> Table | None:
             sel = _by(res, cell=c, policy=p)
             s = stat([float(r["success"]) for r in sel], [r["seed"] for r in sel])
             row.append(s.fmt(pct=True))
-            if p == main and s.n and s.mean < 0.9:
+            if p == main and s.n and s.mean < GOALS["table4_success"]:
                 short.append(f"{c} {s.mean * 100:.0f}%")
         t.rows.append(row)
     ref = PAPER["table4"]["full_model"]
     t.rows.append(["paper, full model"] + [f"{ref[c] * 100:.0f}%" if c in ref else "–" for c in cells])
-    t.notes.append(_goal(f"the full model ({main or 'dqn'}) at 90% success or more in every scene", main, short))
+    t.notes.append(_goal(f"the full model ({main or 'dqn'}) at {GOALS['table4_success']:.0%} success or more in every scene", main, short))
     t.notes.append("The paper's ablation rows lost their check marks in our copy: compare the full model and the ordering only.")
     return t
 
 
-def cross_domain(results, suite: str = "cross-domain") -> Table | None:
+def cross_domain(results, suite: str = "cross-domain", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
@@ -266,7 +274,7 @@ def cross_domain(results, suite: str = "cross-domain") -> Table | None:
     return t
 
 
-def smoke(results, suite: str = "smoke") -> Table | None:
+def smoke(results, suite: str = "smoke", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
@@ -280,10 +288,10 @@ def smoke(results, suite: str = "smoke") -> Table | None:
 #: a suite's ``table:`` key -> the function that builds that table for one suite's results
 _BUILDERS = {
     "table1": table1,
-    "table2-distance": lambda res, suite: _reward_table(
-        res, suite, "table2_distance", "Table 2 (distance scene): R_total by route", "table2_distance"),
-    "table2-speed": lambda res, suite: _reward_table(
-        res, suite, "table2_speed", "Table 2 (speed scene): R_total by speed level", "table2_speed"),
+    "table2-distance": lambda res, suite, primary=None: _reward_table(
+        res, suite, "table2_distance", "Table 2 (distance scene): R_total by route", "table2_distance", primary),
+    "table2-speed": lambda res, suite, primary=None: _reward_table(
+        res, suite, "table2_speed", "Table 2 (speed scene): R_total by speed level", "table2_speed", primary),
     "table3": table3,
     "table4": table4,
     "cross-domain": cross_domain,
@@ -294,11 +302,13 @@ _DEFAULT_TABLES = {"confidence": "table1", "distance": "table2-distance", "speed
                    "false-target": "table3", "ablation": "table4", "cross-domain": "cross-domain", "smoke": "smoke"}
 
 
-def build_tables(results: list[dict], tables: dict[str, str] | None = None) -> list[Table]:
+def build_tables(results: list[dict], tables: dict[str, str] | None = None,
+                 primary: dict[str, str | None] | None = None) -> list[Table]:
     """One table per suite in ``results``, chosen by the suite's ``table:`` key.
 
     :param tables: suite name -> table key (a run's ``plan.json`` has it); suites not named
         fall back to the shipped suites' tables.
+    :param primary: suite name -> the policy its goal is checked on (see :func:`_primary`).
     """
     mapping = {**_DEFAULT_TABLES, **(tables or {})}
     suites = []
@@ -312,7 +322,7 @@ def build_tables(results: list[dict], tables: dict[str, str] | None = None) -> l
     built, keys = [], set()
     for name in suites:
         builder = _BUILDERS.get(mapping.get(name, ""))
-        t = builder(results, name) if builder else None
+        t = builder(results, name, (primary or {}).get(name)) if builder else None
         if t is None:
             continue
         if t.key in keys:  # two suites behind one kind of table: keep both files
@@ -322,15 +332,17 @@ def build_tables(results: list[dict], tables: dict[str, str] | None = None) -> l
     return built
 
 
-def write_tables(results: list[dict], out: Path | str, tables_by_suite: dict[str, str] | None = None) -> list[Path]:
+def write_tables(results: list[dict], out: Path | str, tables_by_suite: dict[str, str] | None = None,
+                 primary: dict[str, str | None] | None = None) -> list[Path]:
     """Write each table as Markdown, CSV and LaTeX, plus ``tables.md`` with all of them.
 
-    :param tables_by_suite: suite name -> ``table:`` key (see :func:`build_tables`).
+    :param tables_by_suite: suite name -> ``table:`` key; ``primary``: suite name -> the policy
+        its goal is checked on (see :func:`build_tables`).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    tables = build_tables(results, tables_by_suite)
+    tables = build_tables(results, tables_by_suite, primary)
     for t in tables:
         for ext, text in (("md", t.markdown()), ("csv", t.csv()), ("tex", t.latex())):
             p = out / f"{t.key}.{ext}"

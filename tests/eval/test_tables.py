@@ -113,3 +113,9 @@ def test_tables_follow_the_suites_table_key(results):
     both = renamed + [r for r in results if r["suite"] == "distance"]
     keys = [t.key for t in build_tables(both, {"my-distance": "table2-distance"})]
     assert "table2_distance" in keys and "table2_distance_my-distance" in keys  # both kept
+
+
+def test_goal_policy_named_by_the_suite(results):
+    tables = {t.key: t for t in build_tables(results, primary={"ablation": "dqn-no-rpos", "distance": "dqn"})}
+    assert "not evaluated" in tables["table4"].notes[0]  # named but never run
+    assert "Met." in tables["table2_distance"].notes[0]
