@@ -66,3 +66,17 @@ def test_suite_cell_distribution_is_checked_on_load(capsys, tmp_path):
     suite = tmp_path / "bad.yaml"
     suite.write_text("name: bad\ntable: smoke\ncells:\n  - {name: c, distribution: {weather: [clear]}}\n")
     _fails_with(capsys, ["run", str(suite), "--out", str(tmp_path / "r")], "distribution.weather", "did you mean")
+
+
+def test_unreadable_detector_weights_and_training_checkpoint(capsys, tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint" * 10_000)  # big enough to be tried, not a model
+    _fails_with(capsys, ["detectors", "export", "frcnn", "--weights", str(bad), "--out", str(tmp_path / "x.onnx")],
+                "could not load", "bad.pt")
+    bad.write_bytes(b"x" * 16)
+    _fails_with(capsys, ["detectors", "export", "frcnn", "--weights", str(bad), "--out", str(tmp_path / "x.onnx")],
+                "too small to be a model")
+    run = tmp_path / "train"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "dqn_100_steps.zip").write_bytes(b"not a zip")
+    _fails_with(capsys, ["train", "--resume", f"out={run}", "total_timesteps=200"], "could not load checkpoint")

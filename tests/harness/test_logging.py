@@ -244,13 +244,14 @@ _CHILD = """
 import sys, time
 from harness.logging import EpisodeLogger
 from harness.logging.bench import synthetic_steps
-# A 60 s batcher tick: only the logger's own flushes (after steps 4 and 9) may put steps on disk.
+# A 60 s batcher tick: only the logger's own flushes put steps on disk (every 5 steps, then one
+# blocking flush, so what is on disk does not depend on how fast the SDK's writer thread is).
 log = EpisodeLogger(sys.argv[1], "run-kill", "ep-0", flush_every=5, rrd_flush_tick_s=60.0)
 for step, frame, dets, info, action, reward in synthetic_steps(11):
     log.log_step(step, frame, dets, info, action, reward)
-time.sleep(0.5)  # the periodic Rerun flush is started, not awaited: let the SDK's writer thread finish it
+log.flush()
 print("logged", log.steps, flush=True)
-time.sleep(60)
+time.sleep(60)  # alive until the test kills it
 """
 
 
