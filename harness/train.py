@@ -168,15 +168,20 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     return ckpts[-1] if ckpts else None
 
 
-def _make_env_fn(cfg: DQNConfig, rank: int):
+def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False):
     def make():
         import gymnasium as gym
         from stable_baselines3.common.monitor import Monitor
 
         import harness  # noqa: F401 - registers the envs in the worker
 
+        extra = {}
+        if own_world:  # a SAPIEN scene of its own (built on first reset), not the process's shared one
+            from scenes.world import World
+
+            extra["world"] = World()
         env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios,
-                       detector_kwargs=cfg.detector_kwargs)
+                       detector_kwargs=cfg.detector_kwargs, **extra)
         env = Monitor(env, info_keywords=("end_reason",))
         env.reset(seed=cfg.seed + rank)
         return env
@@ -184,10 +189,14 @@ def _make_env_fn(cfg: DQNConfig, rank: int):
     return make
 
 
-def make_vec_env(cfg: DQNConfig, offset: int = 0):
+def make_vec_env(cfg: DQNConfig, offset: int = 0, own_world: bool = False):
+    """``cfg.n_envs`` envs: in this process for one, in worker processes for more.
+
+    :param own_world: give each env its own SAPIEN world instead of the process's shared one.
+    """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [_make_env_fn(cfg, offset + i) for i in range(cfg.n_envs)]
+    fns = [_make_env_fn(cfg, offset + i, own_world) for i in range(cfg.n_envs)]
     if cfg.n_envs == 1:
         return DummyVecEnv(fns)
     return SubprocVecEnv(fns, start_method="forkserver")
@@ -254,10 +263,10 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     ]
     eval_env = None
     if cfg.eval_every > 0:
-        # in-process with one training env, it shares that env's world: each env restores its own
-        # episode before it steps (World.restore), so evaluation cannot disturb training
+        # evaluation runs in a world of its own, so it cannot re-lay out a training episode
+        # (envs that do share a world also restore their episode before they step: World.restore)
         eval_cfg = DQNConfig(**{**asdict(cfg), "n_envs": 1})
-        eval_env = make_vec_env(eval_cfg, offset=10_000)
+        eval_env = make_vec_env(eval_cfg, offset=10_000, own_world=True)
         callbacks.append(
             EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
                          log_path=str(run / "eval"), best_model_save_path=str(run / "best"), deterministic=True)

@@ -59,3 +59,17 @@ def test_ablation_configs_are_the_base_plus_one_override():
         cfg = asdict(load_config(f"harness/configs/dqn_no_{name}.yaml"))
         differ = {k for k in base if base[k] != cfg[k]}
         assert differ == {"reward", "out"} and cfg["reward"] == {key: False}
+
+
+def test_evaluation_env_has_a_world_of_its_own():
+    from harness.env import shared_world
+    from harness.train import DQNConfig, make_vec_env
+
+    cfg = DQNConfig(total_timesteps=10, n_envs=1)
+    train_env, eval_env = make_vec_env(cfg), make_vec_env(cfg, offset=10_000, own_world=True)
+    try:
+        assert train_env.envs[0].unwrapped.world is shared_world()
+        assert eval_env.envs[0].unwrapped.world is not shared_world()
+    finally:
+        train_env.close()
+        eval_env.close()
