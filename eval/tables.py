@@ -144,10 +144,7 @@ def table1(results, suite: str = "confidence", primary: str | None = None) -> Ta
     header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + [f"gain with {main or 'a learned policy'}", "paper alone", "paper + method"]
     t = Table("table1", "Table 1: detection confidence, detector alone vs detector + policy (mean ± std [95% CI] (n))", header)
     gains, shortfalls = [], []
-    dets = []
-    for r in res:
-        if r["detector"] not in dets:
-            dets.append(r["detector"])
+    dets = sorted({r["detector"] for r in res})  # a fixed order, whichever worker finished first
     for det in dets:
         rows = _by(res, detector=det)
         eps = {r["episode"]: r for r in rows if r["policy"] == pols[0]}
