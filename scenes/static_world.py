@@ -66,9 +66,6 @@ class StaticWorld:
     :param occluders: (N, 8, 3) world-space bounding-box corners of static objects that
         cast sun shadows (buildings, tree trunks).
     :param canopies: (M, 4) leaf clumps as spheres (x, y, z, r), casting round shadows.
-    :param night_emissive: (material, rgb strength) of *untextured* emitters whose
-        ``set_emission(rgb * night)`` the world may scale; empty today (the lit windows
-        are textured and go through :meth:`set_night`).
     :param texture_seed: seed of the generated textures.
     :param stats: triangles and materials (draw calls) of the static meshes.
     """
@@ -77,7 +74,6 @@ class StaticWorld:
     ground_ids: tuple[int, ...] = ()
     occluders: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 3)))
     canopies: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    night_emissive: list = field(default_factory=list)
     texture_seed: int = 0
     stats: dict = field(default_factory=dict)
     _textures: dict = field(default_factory=dict, repr=False)  # (name, variant) -> RenderTexture2D

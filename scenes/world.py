@@ -150,7 +150,6 @@ class World:
                 "`harness doctor` prints the details."
             ) from e
         rng = np.random.default_rng(self._layout_seed)
-        self._materials: dict[str, object] = {}
         self._build_static(rng)
         self._instances: dict[str, list[_Instance]] = {}
         for name in VEHICLE_TYPES:
@@ -174,13 +173,8 @@ class World:
         self.ptz = PTZCamera(self._camera_spec)
         return self
 
-    def _material(self, key: str, color, roughness=0.8, metallic=0.0, emission=None):
-        m = self._sapien.render.RenderMaterial(
-            base_color=[*color, 1.0], roughness=roughness, metallic=metallic, emission=emission or [0, 0, 0, 0]
-        )
-        if key:
-            self._materials[key] = m
-        return m
+    def _material(self, color, roughness=0.8, metallic=0.0):
+        return self._sapien.render.RenderMaterial(base_color=[*color, 1.0], roughness=roughness, metallic=metallic)
 
     def _make_camera(self, spec: CameraSpec) -> None:
         if getattr(self, "_cam", None) is not None:
@@ -191,7 +185,6 @@ class World:
     def _build_static(self, rng: np.random.Generator) -> None:
         """The ground, roads, buildings, trees, poles, lamps and the mast (see :mod:`scenes.static_world`)."""
         static = build_static_world(self.scene, rng, self._camera_spec)
-        self._materials.update(static.materials)
         self._lamp_material = static.materials["lamp"]
         self._static = static
 
@@ -212,18 +205,19 @@ class World:
         body_materials, light_materials = [], []
         # one triangle mesh (one draw call) per role; SAPIEN culls back faces, the meshes wind outwards
         render_body = sapien.render.RenderBodyComponent()
-        for role, (v, n, uv, t) in model.meshes().items():
+        meshes = model.meshes()
+        for role, (v, n, uv, t) in meshes.items():
             if role == "body":
                 # car paint: a clear-coated, slightly metallic finish; the decoys are matte paint on wood
-                mat = self._material("", [0.5, 0.5, 0.5], roughness=0.9 if decoy else 0.28, metallic=0.0 if decoy else 0.3)
+                mat = self._material([0.5, 0.5, 0.5], roughness=0.9 if decoy else 0.28, metallic=0.0 if decoy else 0.3)
                 body_materials.append(mat)
             elif role in ("head", "tail"):
                 base = [0.9, 0.9, 0.85] if role == "head" else [0.6, 0.05, 0.05]
-                mat = self._material("", base, roughness=0.15)
+                mat = self._material(base, roughness=0.15)
                 light_materials.append((mat, role))
             else:
                 color, rough, metal = fixed[role]
-                mat = self._material("", color, roughness=rough, metallic=metal)
+                mat = self._material(color, roughness=rough, metallic=metal)
             render_body.attach(sapien.render.RenderShapeTriangleMesh(v, t, n, uv, mat))
         entity = sapien.Entity()
         entity.set_name(name)
@@ -232,7 +226,7 @@ class World:
         entity.set_pose(sapien.Pose(_HIDDEN))
         hx, hy = model.length / 2, model.width / 2
         corners = np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, model.height)])
-        hull = hull_vertices(np.concatenate([m[0] for m in model.meshes().values()]))
+        hull = hull_vertices(np.concatenate([m[0] for m in meshes.values()]))
         inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body, hull)
         inst.show(False)
         return inst

@@ -163,7 +163,7 @@ def test_noon_road_has_texture(world):
     pan, tilt = look_at_angles(world.ptz.position(), [41.9, 30.0, 0.0])
     spec = ScenarioSpec(hour=12.0, route="far", along_m=150.0, initial_zoom=2.0, initial_pan_deg=pan, initial_tilt_deg=tilt)
     textured = _road_patch(world, world.initialize(spec))
-    road = world._materials["road"]
+    road = world._static.materials["road"]
     tex = road.base_color_texture
     try:
         road.set_base_color_texture(None)
