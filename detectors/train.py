@@ -47,6 +47,8 @@ class TrainConfig:
     """continue from the last checkpoint in `out`"""
     init: str = ""
     """start from these weights (fine-tuning) instead of from scratch"""
+    score_target: str = "iou"
+    """yolov8n only: "iou" (ultralytics' task-aligned targets) or "peak" (each object's best anchor towards 1)"""
     backbone_from: str = ""
     """frcnn only: start the MobileNetV3 backbone from these SSDlite weights (the project's own)"""
 
@@ -62,6 +64,10 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         raise DetectorError(f"cannot train {cfg.name!r}; trainable: {', '.join(TRAINABLE)}")
     if cfg.backbone_from and cfg.name != "frcnn":
         raise DetectorError("--backbone-from applies to frcnn only (it takes SSDlite's MobileNetV3 backbone)")
+    if cfg.score_target != "iou" and cfg.name != "yolov8n":
+        raise DetectorError("--score-target applies to yolov8n only (the torchvision models score classes directly)")
+    if cfg.score_target not in ("iou", "peak"):
+        raise DetectorError(f"--score-target must be iou or peak, not {cfg.score_target!r}")
     data = Path(cfg.data)
     if not (data / "dataset.json").is_file():
         raise DetectorError(f"no data set at {data}: render one with `harness detectors dataset --out {data}`")

@@ -12,7 +12,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = ["EpisodeJob", "run_episode", "decoy_vehicle_score", "HOLD_STEPS"]
+__all__ = ["EpisodeJob", "run_episode", "decoy_vehicle_score", "conditions_of", "HOLD_STEPS"]
 
 #: "detector + policy" confidence is the mean over the episode's last HOLD_STEPS steps
 HOLD_STEPS = 20
@@ -86,6 +86,17 @@ def decoy_vehicle_score(detections, gt_objects: list[dict]) -> float | None:
     return best
 
 
+def conditions_of(spec) -> dict:
+    """What a table may group episodes by: lighting, weather preset, route (and speed level when driving)."""
+    from scenes.atmosphere import lighting_name
+
+    out = {"lighting": lighting_name(spec.hour, spec.weather), "weather": spec.weather_name, "route": spec.route,
+           "hour": round(spec.hour, 2)}
+    if spec.route == "drive":
+        out["speed_level"] = spec.speed_level
+    return out
+
+
 def run_episode(job: EpisodeJob) -> dict:
     """Run a job to its end and return its measurements (JSON-serialisable)."""
     from scenes.spec import ScenarioSpec
@@ -130,6 +141,7 @@ def run_episode(job: EpisodeJob) -> dict:
         "first_conf": confs[0], "final_conf": float(np.mean(tail)),
         "conf_trace": [round(c, 4) for c in confs], "zoom_trace": [round(z, 3) for z in zooms],
         "wall_s": round(time.time() - t0, 2),
+        "conditions": conditions_of(spec),
     }
     if any(d is not None for d in decoy):
         trace = [None if d is None else round(d, 4) for d in decoy]

@@ -31,3 +31,7 @@ goals:
   table1_confidence: 0.95   # every detector + the learned policy, mean confidence
   table2_R_total: 285.0     # the learned policy, every distance and speed level
   table4_success: 0.9       # the full model, every scene
+  premise:                  # the oracle in daylight (clear, overcast, rain), every shipped detector
+    held_confidence: 0.95   # median over episodes of the mean confidence of the last 20 steps
+    success_static: 0.95
+    success_driving: 0.85

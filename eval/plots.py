@@ -58,7 +58,7 @@ def table2_plot(results, out: Path) -> Path | None:
         for r in sorted(res, key=lambda r: r["id"]):
             if r["cell"] not in cells:
                 cells.append(r["cell"])
-        pols = [p for p in ("dqn", "servo", "random", "static") if any(r["policy"] == p for r in res)]
+        pols = [p for p in ("dqn", "oracle", "servo", "random", "static") if any(r["policy"] == p for r in res)]
         width = 0.8 / max(len(pols), 1)
         for i, p in enumerate(pols):
             means = [np.mean([r["R_total"] for r in res if r["cell"] == c and r["policy"] == p] or [np.nan]) for c in cells]
@@ -93,7 +93,48 @@ def false_target_timeline(results, out: Path) -> Path | None:
     return _save(fig, out / "fig8_false_target_timeline.png")
 
 
+def premise_figure(results, out: Path, suite: str = "premise") -> Path | None:
+    """Held confidence (colour) and success (text) by lighting x weather: a row per policy, a column per detector."""
+    res = [r for r in results if r["suite"] == suite and "conditions" in r]
+    if not res:
+        return None
+    from scenes.spec import WEATHER_PRESETS
+
+    lightings = ["day", "dusk", "night"]
+    dets = sorted({r["detector"] for r in res})
+    pols = [p for p in ("oracle", "servo", "static") if any(r["policy"] == p for r in res)]
+    pols += sorted({r["policy"] for r in res} - set(pols))
+    plt = _plt()
+    fig, axes = plt.subplots(len(pols), len(dets), figsize=(3.9 * len(dets), 2.3 * len(pols) + 0.6), dpi=110, squeeze=False)
+    for i, p in enumerate(pols):
+        for j, det in enumerate(dets):
+            ax = axes[i][j]
+            grid = np.full((len(lightings), len(WEATHER_PRESETS)), np.nan)
+            for a, light in enumerate(lightings):
+                for b, weather in enumerate(WEATHER_PRESETS):
+                    eps = [r for r in res if r["policy"] == p and r["detector"] == det
+                           and r["conditions"]["lighting"] == light and r["conditions"]["weather"] == weather]
+                    if eps:
+                        grid[a, b] = np.median([r["final_conf"] for r in eps])
+                        wins = sum(r["success"] for r in eps)
+                        ax.text(b, a, f"{grid[a, b]:.2f}\n{wins}/{len(eps)}", ha="center", va="center", fontsize=7,
+                                color="white" if grid[a, b] < 0.55 else "black")
+            im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="viridis", aspect="auto")
+            ax.set_xticks(range(len(WEATHER_PRESETS)), WEATHER_PRESETS, fontsize=7)
+            ax.set_yticks(range(len(lightings)), lightings, fontsize=7)
+            ax.set_title(f"{det} + {p}", fontsize=9)
+    fig.subplots_adjust(hspace=0.45)
+    fig.colorbar(im, ax=axes, shrink=0.8, label="held confidence (median); text: median, successes/episodes")
+    fig.suptitle("Premise: confidence once the camera steers, every route", fontsize=10)
+    path = out / "premise.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, bbox_inches="tight")  # tight_layout cannot place a shared colour bar
+    plt.close(fig)
+    return path
+
+
 def write_plots(results: list[dict], out: Path | str) -> list[Path]:
     out = Path(out)
-    paths = [confidence_curves(results, out), table2_plot(results, out), false_target_timeline(results, out)]
+    paths = [confidence_curves(results, out), table2_plot(results, out), false_target_timeline(results, out),
+             premise_figure(results, out)]
     return [p for p in paths if p is not None]

@@ -26,7 +26,9 @@ from scenes.errors import UserError
 __all__ = ["CellSpec", "SuiteSpec", "SUITES_DIR", "list_suites", "load_suite", "expand_suite", "cell_scenario", "SuiteError", "BASELINES"]
 
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
-BASELINES = ("static", "random", "servo")
+#: baselines every suite runs unless it names its own: ``oracle`` steers by the ground-truth
+#: box (privileged information, the upper bound), ``servo`` is the practitioner's controller
+BASELINES = ("oracle", "servo", "random", "static")
 Scale = Literal["quick", "paper"]
 
 
@@ -43,6 +45,22 @@ class CellSpec(_Strict):
     scenario: dict = Field(default_factory=dict, description="ScenarioSpec fields fixed for the cell")
     distribution: dict = Field(default_factory=dict, description="ScenarioDistribution overrides for the drawn fields")
     aim: Literal["target", "decoy", "away"] = "target"
+    cycle: dict[str, list] = Field(default_factory=dict, description="distribution keys that take their values in turn, one "
+                                   "per episode (shifted by the cell's index), so a few episodes cover every value; "
+                                   "a single name stands for a one-name list (weathers: [fog, snow])")
+
+    @field_validator("cycle")
+    @classmethod
+    def _known_cycle_keys(cls, v: dict) -> dict:
+        from harness.env import ScenarioDistribution
+        from harness.train import check_fields
+
+        for key, values in v.items():
+            if not values:
+                raise ValueError(f"cycle.{key}: needs at least one value")
+            for value in values:
+                check_fields(ScenarioDistribution, {key: _cycled(value)}, "cycle")
+        return v
 
     @field_validator("distribution")
     @classmethod
@@ -57,7 +75,7 @@ class CellSpec(_Strict):
 class SuiteSpec(_Strict):
     name: str
     description: str = ""
-    table: Literal["table1", "table2-distance", "table2-speed", "table3", "table4", "cross-domain", "smoke", "group"]
+    table: Literal["table1", "table2-distance", "table2-speed", "table3", "table4", "cross-domain", "premise", "smoke", "group"]
     detectors: list[str] = Field(default_factory=lambda: ["yolov8n-onnx"])
     policies: list[str] = Field(default_factory=lambda: ["dqn"])
     primary_policy: Optional[str] = Field(None, description="the policy the table's goal is checked on (default: dqn; "
@@ -160,6 +178,11 @@ def expand_suite(suite: SuiteSpec) -> list[SuiteSpec]:
     return out
 
 
+def _cycled(value):
+    """A cycled value as a distribution field: a lone name or number is a one-element list."""
+    return value if isinstance(value, list) else [value]
+
+
 def cell_scenario(suite: SuiteSpec, cell_index: int, episode: int):
     """The scenario of episode ``episode`` of a cell: the same for every detector and policy."""
     from harness.env import ScenarioDistribution
@@ -169,7 +192,8 @@ def cell_scenario(suite: SuiteSpec, cell_index: int, episode: int):
     cell = suite.cells[cell_index]
     rng = np.random.default_rng([suite.seed, cell_index, episode])
     cam = CameraSpec(**cell.scenario.get("camera", {}))
-    spec = ScenarioDistribution(**cell.distribution).sample(rng, cam)
+    cycled = {key: _cycled(values[(episode + cell_index) % len(values)]) for key, values in cell.cycle.items()}
+    spec = ScenarioDistribution(**{**cell.distribution, **cycled}).sample(rng, cam)
     spec = ScenarioSpec(**{**spec.model_dump(), **cell.scenario})
     hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / spec.initial_zoom))
     eye = [*cam.mount_xy_m, cam.mount_height_m]

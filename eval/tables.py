@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-__all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER"]
+from .suite import BASELINES
+
+__all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group"]
 
 PAPER = yaml.safe_load((Path(__file__).resolve().parent / "paper_reference.yaml").read_text())
 GOALS = PAPER["goals"]  # the goal each table's note checks, beside the paper's numbers
@@ -100,12 +102,13 @@ def _by(results, **kw):
 
 
 def _policies(results, suite):
+    """Learned policies in the order they appear, then the baselines in :data:`BASELINES` order."""
     order = []
     for r in results:
         if r["suite"] == suite and r["policy"] not in order:
             order.append(r["policy"])
-    learned = [p for p in order if p not in ("static", "random", "servo")]
-    return learned + [p for p in ("servo", "random", "static") if p in order]
+    learned = [p for p in order if p not in BASELINES]
+    return learned + [p for p in BASELINES if p in order]
 
 
 def _primary(pols: list[str], named: str | None = None) -> str | None:
@@ -117,7 +120,7 @@ def _primary(pols: list[str], named: str | None = None) -> str | None:
     """
     if named is not None:
         return named if named in pols else None
-    learned = [p for p in pols if p not in ("static", "random", "servo") and "-no-" not in p]
+    learned = [p for p in pols if p not in BASELINES and "-no-" not in p]
     return "dqn" if "dqn" in learned else (learned[0] if learned else None)
 
 
@@ -271,6 +274,95 @@ def cross_domain(results, suite: str = "cross-domain", primary: str | None = Non
     return t
 
 
+#: the premise table's scene groups: (label, lighting, weather presets)
+PREMISE_GROUPS = (
+    ("daylight: clear, overcast, rain", "day", ("clear", "overcast", "rain")),
+    ("day, fog", "day", ("fog",)),
+    ("day, snow", "day", ("snow",)),
+    ("dusk, any weather", "dusk", None),
+    ("night, any weather", "night", None),
+)
+
+
+def premise_group(conditions: dict) -> str | None:
+    """The :data:`PREMISE_GROUPS` label of an episode's conditions."""
+    for label, lighting, weathers in PREMISE_GROUPS:
+        if conditions.get("lighting") == lighting and (weathers is None or conditions.get("weather") in weathers):
+            return label
+    return None
+
+
+def rate(successes: int, n: int) -> str:
+    """A success rate with its 95% Wilson interval (exact enough at n = 1-30, never outside 0-100%)."""
+    if n == 0:
+        return "–"
+    from scipy.stats import binomtest
+
+    ci = binomtest(successes, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return f"{successes / n:.0%} [{ci.low:.0%}, {ci.high:.0%}] ({successes}/{n})"
+
+
+def median_ci(values) -> str:
+    """Median with a 95% percentile-bootstrap interval."""
+    x = np.asarray(list(values), float)
+    if len(x) == 0:
+        return "–"
+    med = float(np.median(x))
+    if len(x) > 1 and np.ptp(x) > 0:
+        from scipy.stats import bootstrap
+
+        res = bootstrap((x,), np.median, confidence_level=0.95, n_resamples=2000, method="percentile", random_state=0)
+        return f"{med:.3f} [{res.confidence_interval.low:.3f}, {res.confidence_interval.high:.3f}] (n={len(x)})"
+    return f"{med:.3f} (n={len(x)})"
+
+
+def premise(results, suite: str = "premise", primary: str | None = None) -> Table | None:
+    """Does perfect steering make the detector sure? Per detector, scene group and target kind.
+
+    Held confidence is the mean over an episode's last 20 steps, summarised by its median over
+    episodes; success is the env's rule (confidence > 0.9 for 20 consecutive actions).
+    """
+    res = [r for r in results if r["suite"] == suite and "conditions" in r]
+    if not res:
+        return None
+    pols = _policies(res, suite)
+    main = primary if primary in pols else ("oracle" if "oracle" in pols else pols[0])
+    header = ["detector", "scenes", "targets", "first frame (median)"]
+    for p in pols:
+        header += [f"{p}: held confidence (median)", f"{p}: success", f"{p}: actions to success (median)"]
+    t = Table("premise", "Premise: detector confidence once the camera steers (held = mean of the last 20 steps)", header)
+    short = []
+    goal = GOALS["premise"]
+    for det in sorted({r["detector"] for r in res}):
+        for label, _, _ in PREMISE_GROUPS:
+            for kind in ("static", "driving"):
+                sel = [r for r in res if r["detector"] == det and premise_group(r["conditions"]) == label
+                       and (r["conditions"]["route"] == "drive") == (kind == "driving")]
+                if not sel:
+                    continue
+                first = [r["first_conf"] for r in sel if r["policy"] == pols[0]]
+                row = [det, label, kind, median_ci(first)]
+                for p in pols:
+                    eps = [r for r in sel if r["policy"] == p]
+                    wins = [r["steps"] for r in eps if r["success"]]
+                    row += [median_ci(r["final_conf"] for r in eps), rate(len(wins), len(eps)),
+                            f"{np.median(wins):.0f}" if wins else "–"]
+                    if p == main and label == PREMISE_GROUPS[0][0] and eps:
+                        held = float(np.median([r["final_conf"] for r in eps]))
+                        need = goal["success_static"] if kind == "static" else goal["success_driving"]
+                        if held < goal["held_confidence"]:
+                            short.append(f"{det} {kind} held {held:.3f} < {goal['held_confidence']}")
+                        if len(wins) / len(eps) < need:
+                            short.append(f"{det} {kind} success {len(wins) / len(eps):.0%} < {need:.0%}")
+                t.rows.append(row)
+    t.notes.append(_goal(f"in daylight (clear, overcast, rain), {main} holds median confidence {goal['held_confidence']} "
+                         f"or more and succeeds in {goal['success_static']:.0%} of static and {goal['success_driving']:.0%} "
+                         "of driving episodes, for every detector", main, short, "; "))
+    t.notes.append(f"`{main}` steers by the ground-truth box (privileged information): it is the upper bound, not a method. "
+                   "Success CIs are Wilson intervals; medians carry percentile-bootstrap intervals.")
+    return t
+
+
 def smoke(results, suite: str = "smoke", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
@@ -292,11 +384,13 @@ _BUILDERS = {
     "table3": table3,
     "table4": table4,
     "cross-domain": cross_domain,
+    "premise": premise,
     "smoke": smoke,
 }
 #: the table of each shipped suite, for results written without the run's plan
 _DEFAULT_TABLES = {"confidence": "table1", "distance": "table2-distance", "speed": "table2-speed",
-                   "false-target": "table3", "ablation": "table4", "cross-domain": "cross-domain", "smoke": "smoke"}
+                   "false-target": "table3", "ablation": "table4", "cross-domain": "cross-domain",
+                  "premise": "premise", "smoke": "smoke"}
 
 
 def build_tables(results: list[dict], tables: dict[str, str] | None = None,

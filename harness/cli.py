@@ -7,6 +7,7 @@ can cause end in one message and exit code 2, never a traceback.
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -125,16 +126,34 @@ def detectors_dataset(
 
 
 @detectors_app.command("curves")
-def detectors_curves(out: Optional[Path] = typer.Option(None, help="PNG to write (default: detectors/weights/confidence_vs_height.png)")) -> None:
-    """Plot every shipped detector's confidence against vehicle height, from the training cards."""
+def detectors_curves(
+    out: Optional[Path] = typer.Option(None, help="PNG to write (default: detectors/weights/confidence_vs_height.png, "
+                                       "or runs/curves/confidence_by_condition.png with --conditions)"),
+    conditions: bool = typer.Option(False, help="render views per lighting and weather condition and plot a curve for each"),
+    detector: Optional[list[str]] = typer.Option(None, help="with --conditions: detectors to measure (default: the three shipped)"),
+    n: int = typer.Option(40, min=1, help="with --conditions: views per condition"),
+    seed: int = typer.Option(0, min=0),
+) -> None:
+    """Plot confidence against vehicle height: every shipped detector from its card, or per condition (--conditions)."""
     from detectors.evaluate import plot_shipped_curves
-    from detectors.registry import WEIGHTS_DIR
+    from detectors.registry import WEIGHTS_DIR, make_detector
 
-    try:
-        path = plot_shipped_curves(WEIGHTS_DIR, out)
-    except ValueError as e:
-        raise UserError(str(e)) from e
-    Console().print(f"wrote {path}")
+    if not conditions:
+        try:
+            path = plot_shipped_curves(WEIGHTS_DIR, out)
+        except ValueError as e:
+            raise UserError(str(e)) from e
+        Console().print(f"wrote {path}")
+        return
+    from detectors.curves import condition_curves, plot_condition_curves
+
+    names = detector or ["yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx"]
+    dets = {name: make_detector(name) for name in names}
+    curves = condition_curves(dets, n=n, seed=seed)
+    out = out or Path("runs/curves/confidence_by_condition.png")
+    path = plot_condition_curves(curves, out)
+    out.with_suffix(".json").write_text(json.dumps({"n_per_condition": n, "seed": seed, "curves": curves}, indent=1))
+    Console().print(f"wrote {path} and {out.with_suffix('.json')}")
 
 
 @detectors_app.command("list")
@@ -202,13 +221,14 @@ def detectors_train(
     resume: bool = typer.Option(False, help="continue from the last checkpoint"),
     init: Optional[Path] = typer.Option(None, help="fine-tune from these weights instead of from scratch"),
     backbone_from: Optional[Path] = typer.Option(None, help="frcnn: start the backbone from these SSDlite weights"),
+    score_target: str = typer.Option("iou", help="yolov8n: iou (ultralytics' targets) or peak (best anchor towards 1)"),
 ) -> None:
     """Train a detector with progress and checkpoints; validate (mAP@0.5), plot, export ONNX, ship."""
     from detectors.train import TrainConfig, train_detector
 
     cfg = TrainConfig(name=name, data=str(data), epochs=epochs, batch=batch, imgsz=imgsz, lr=lr, seed=seed,
                       out=str(out), install=install, resume=resume, init=str(init) if init else "",
-                      backbone_from=str(backbone_from) if backbone_from else "")
+                      backbone_from=str(backbone_from) if backbone_from else "", score_target=score_target)
     card = train_detector(cfg, command="harness " + " ".join(sys.argv[1:]))
     Console().print(f"{name}: val mAP@0.5 vehicle {card['val_map50_vehicle']:.3f}, decoy {card['val_map50_decoy']:.3f}; "
                     f"trained in {card['train_seconds'] / 60:.1f} min")

@@ -17,7 +17,7 @@ import numpy as np
 
 from .spec import WeatherSpec
 
-__all__ = ["Lighting", "lighting_for", "composite_weather", "fog_coefficient"]
+__all__ = ["Lighting", "lighting_for", "lighting_name", "composite_weather", "fog_coefficient"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,18 @@ def sun_angles(hour: float) -> tuple[float, float]:
     altitude = 62.0 * math.sin(day_phase)
     azimuth = (90.0 + (hour - 6.0) * 15.0) % 360.0  # east at 6, south at noon, west at 18
     return altitude, azimuth
+
+
+#: sun altitude (degrees) above which a scene is "day" and below which it is "night"
+DAY_ALTITUDE_DEG, NIGHT_ALTITUDE_DEG = 10.0, -6.0
+
+
+def lighting_name(hour: float, weather: WeatherSpec | None = None) -> str:
+    """"day", "dusk" (low sun to civil twilight) or "night", from the sun as :func:`lighting_for` places it."""
+    alt = sun_angles(hour)[0]
+    if weather is not None and weather.sun_altitude_deg is not None:
+        alt = weather.sun_altitude_deg
+    return "day" if alt >= DAY_ALTITUDE_DEG else "dusk" if alt > NIGHT_ALTITUDE_DEG else "night"
 
 
 def lighting_for(hour: float, weather: WeatherSpec) -> Lighting:

@@ -5,7 +5,6 @@ description: Random target positions; each detector alone vs detector + policy (
 table: table1
 detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
 policies: [dqn]
-baselines: [static, random, servo]
 cells:
   - name: random
     distribution:

@@ -5,7 +5,7 @@ from eval.suite import SuiteError, cell_scenario, expand_suite, list_suites, loa
 
 def test_every_shipped_suite_loads():
     names = list_suites()
-    for want in ("confidence", "distance", "speed", "false-target", "ablation", "paper", "cross-domain", "smoke"):
+    for want in ("confidence", "distance", "speed", "false-target", "ablation", "paper", "cross-domain", "smoke", "premise"):
         assert want in names
     for n in names:
         load_suite(n)
@@ -21,6 +21,8 @@ def test_every_shipped_suite_loads():
         ("name: x\ntable: smoke\ncells: [{name: a, scenario: {hour: 30}}]\n", "cells.a.scenario.hour"),
         ("name: x\ntable: smoke\ncells: [{name: a}]\npolicies: [dqm]\n", "did you mean 'dqn'"),
         ("name: x\ntable: chart\ncells: [{name: a}]\n", "table"),
+        ("name: x\ntable: smoke\ncells: [{name: a, cycle: {weather: [fog]}}]\n", "cycle.weather: unknown key (did you mean 'cycle.weathers'?)"),
+        ("name: x\ntable: smoke\ncells: [{name: a, cycle: {weathers: []}}]\n", "cycle.weathers: needs at least one value"),
         ("- not a mapping\n", "mapping"),
     ],
 )
@@ -45,3 +47,25 @@ def test_cells_are_seeded_and_paired():
     lost = load_suite("ablation")
     spec = cell_scenario(lost, 4, 0)
     assert spec.initial_pan_deg is not None
+
+
+def test_cycled_fields_take_each_value_in_turn():
+    from eval.episode import conditions_of
+
+    s = load_suite("premise")
+    day = [c.name for c in s.cells].index("near day")
+    weathers = [cell_scenario(s, day, ep).weather_name for ep in range(5)]
+    assert sorted(weathers) == ["clear", "fog", "overcast", "rain", "snow"]  # every preset once in five episodes
+    for ci, cell in enumerate(s.cells):
+        lighting = cell.name.split()[-1]
+        assert {conditions_of(cell_scenario(s, ci, ep))["lighting"] for ep in range(3)} == {lighting}
+    drive = [c.name for c in s.cells].index("drive day")
+    assert len({cell_scenario(s, drive, ep).speed_level for ep in range(7)}) == 7
+
+
+def test_oracle_is_a_baseline_of_every_suite_that_does_not_name_its_own():
+    from eval.suite import BASELINES
+
+    assert "oracle" in BASELINES
+    for name in ("distance", "speed", "false-target", "ablation", "confidence", "cross-domain"):
+        assert "oracle" in load_suite(name).baselines, name

@@ -119,3 +119,41 @@ def test_goal_policy_named_by_the_suite(results):
     tables = {t.key: t for t in build_tables(results, primary={"ablation": "dqn-no-rpos", "distance": "dqn"})}
     assert "not evaluated" in tables["table4"].notes[0]  # named but never run
     assert "Met." in tables["table2_distance"].notes[0]
+
+
+def _premise(policy, det, lighting, weather, route, ep, held, success, steps=40):
+    return _rec("premise", f"{route} {lighting}", policy, ep, detector=det, id=f"premise/{route} {lighting}/{det}/{policy}/{ep}",
+                final_conf=held, success=success, steps=steps, first_conf=0.6,
+                conditions={"lighting": lighting, "weather": weather, "route": route, "hour": 12.0})
+
+
+def test_premise_table_checks_the_oracle_in_daylight():
+    from eval.tables import premise_group
+
+    rs = []
+    for ep, weather in enumerate(["clear", "overcast", "rain", "clear"]):
+        rs.append(_premise("oracle", "yolov8n-onnx", "day", weather, "near", ep, 0.97, True))
+        rs.append(_premise("oracle", "yolov8n-onnx", "day", weather, "drive", ep, 0.96, ep != 0))  # 3/4 driving
+        rs.append(_premise("servo", "yolov8n-onnx", "day", weather, "near", ep, 0.85, False, steps=128))
+    rs.append(_premise("oracle", "yolov8n-onnx", "night", "fog", "far", 0, 0.30, False, steps=128))
+    assert premise_group({"lighting": "day", "weather": "rain"}) == "daylight: clear, overcast, rain"
+    assert premise_group({"lighting": "day", "weather": "fog"}) == "day, fog"
+    assert premise_group({"lighting": "night", "weather": "fog"}) == "night, any weather"
+    t = {t.key: t for t in build_tables(rs, {"premise": "premise"}, {"premise": "oracle"})}["premise"]
+    assert t.header[4:7] == ["oracle: held confidence (median)", "oracle: success", "oracle: actions to success (median)"]
+    rows = {(r[1], r[2]): r for r in t.rows}
+    assert rows[("daylight: clear, overcast, rain", "static")][5].startswith("100% [") and "(4/4)" in rows[("daylight: clear, overcast, rain", "static")][5]
+    assert "(3/4)" in rows[("daylight: clear, overcast, rain", "driving")][5]
+    assert rows[("daylight: clear, overcast, rain", "static")][8].startswith("0% [")  # servo never succeeded
+    assert ("night, any weather", "static") in rows
+    note = t.notes[0]
+    assert "Falls short" in note and "driving success 75% < 85%" in note and "static" not in note.split("Falls short")[1]
+
+
+def test_premise_figure_is_written(tmp_path):
+    from eval.plots import write_plots
+
+    rs = [_premise(p, "yolov8n-onnx", light, w, "near", 0, 0.9, True) for p in ("oracle", "servo")
+          for light in ("day", "night") for w in ("clear", "fog")]
+    paths = write_plots(rs, tmp_path)
+    assert [p.name for p in paths] == ["premise.png"] and paths[0].stat().st_size > 10_000

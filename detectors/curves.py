@@ -1,0 +1,126 @@
+"""Confidence against target size, per lighting and weather condition.
+
+The training cards hold one curve per detector, from the validation split
+(every condition mixed). :func:`condition_curves` renders views of its own,
+with the camera centred on the target at a spread of zooms, one set per
+condition, so the curves say where night or fog is what limits a detector
+rather than the target's size.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from scenes.camera import look_at_angles
+from scenes.routes import route_for
+from scenes.spec import CameraSpec, random_scenario
+
+from .base import VEHICLE
+from .evaluate import _iou, confidence_by_height
+
+__all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves"]
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One lighting and weather condition the curves are measured in."""
+
+    name: str
+    hours: tuple[float, float]
+    """time of day drawn from (uniform; past 24 wraps to the next morning)"""
+    weather: str
+    """weather preset"""
+
+
+CONDITIONS = (
+    Condition("day, clear", (8.5, 16.0), "clear"),
+    Condition("day, overcast", (8.5, 16.0), "overcast"),
+    Condition("day, rain", (8.5, 16.0), "rain"),
+    Condition("day, fog", (8.5, 16.0), "fog"),
+    Condition("day, snow", (8.5, 16.0), "snow"),
+    Condition("dusk, clear", (17.4, 18.35), "clear"),
+    Condition("night, clear", (20.0, 28.0), "clear"),
+)
+
+
+def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec):
+    """Scenarios with the camera centred on a static target, zoom log-uniform over the camera's range."""
+    for i in range(n):
+        rng = np.random.default_rng([seed, index, i])
+        zoom = float(math.exp(rng.uniform(0.0, math.log(camera.zoom_max))))
+        spec = random_scenario(rng, hours=cond.hours, weathers=(cond.weather,), routes=("near", "medium", "far"),
+                               camera=camera, initial_zoom=zoom)
+        x, y, _ = route_for(spec).pose(0.0)
+        pan, tilt = look_at_angles([*camera.mount_xy_m, camera.mount_height_m], [x, y, 0.8])
+        yield spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
+
+
+def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CONDITIONS, world=None) -> dict:
+    """Confidence-by-height rows (as in the cards) for every condition and detector.
+
+    :param detectors: name -> :class:`~detectors.base.Detector`.
+    :param n: views per condition (shared by all detectors).
+    :returns: ``{condition name: {detector name: [{"lo", "hi", "n", "mean", "median"}, ...]}}``; a target
+        with no vehicle box overlapping it (IoU >= 0.3) counts as confidence 0.
+    """
+    from scenes.world import World
+
+    camera = CameraSpec()
+    world = world or World(camera)
+    out = {}
+    for ci, cond in enumerate(conditions):
+        frames = []
+        for spec in tqdm(_views(cond, ci, n, seed, camera), total=n, desc=cond.name, unit="view"):
+            frame = world.initialize(spec)
+            if frame.target is not None and frame.target.visible_fraction >= 0.5:
+                frames.append(frame)
+        out[cond.name] = {}
+        for name, det in detectors.items():
+            matches = []
+            for frame, dets in zip(frames, det.detect_batch([f.rgb for f in frames])):
+                box = np.array([frame.target.box], np.float32)
+                v = dets.of_class(VEHICLE)
+                ious = _iou(box, v.boxes)[0] if len(v) else np.zeros(0)
+                conf = float(v.scores[ious >= 0.3].max()) if (ious >= 0.3).any() else 0.0
+                matches.append((VEHICLE, float(box[0, 3] - box[0, 1]), conf))
+            out[cond.name][name] = confidence_by_height(matches)
+    return out
+
+
+def plot_condition_curves(curves: dict, out: Path | str) -> Path:
+    """One panel per detector, one line per condition: median confidence against box height."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    dets = list(next(iter(curves.values())))
+    fig, axes = plt.subplots(1, len(dets), figsize=(4.6 * len(dets), 3.8), dpi=110, squeeze=False, sharey=True)
+    for ax, det in zip(axes[0], dets):
+        for cond, by_det in curves.items():
+            rows = [r for r in by_det[det] if r["n"]]
+            xs = [math.sqrt(r["lo"] * r["hi"]) if r["lo"] else r["hi"] / 2 for r in rows]
+            ax.plot(xs, [r["median"] for r in rows], marker="o", ms=3, lw=1.2, label=cond,
+                    ls="--" if cond.startswith(("dusk", "night")) else "-")
+        ax.axhline(0.9, color="k", lw=0.7, ls=":")
+        ax.set_xscale("log")
+        ax.set_xticks([8, 16, 32, 64, 128, 256], ["8", "16", "32", "64", "128", "256"])
+        ax.minorticks_off()
+        ax.set_xlabel("target box height (pixels, log scale)")
+        ax.set_title(det, fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("median 'vehicle' confidence")
+    axes[0][0].set_ylim(0, 1.02)
+    axes[0][-1].legend(fontsize=7, loc="lower right")
+    fig.suptitle("Confidence against size, per condition (camera centred on the target; dotted: the 0.9 success level)", fontsize=10)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
