@@ -23,7 +23,7 @@ from scenes.spec import CameraSpec, random_scenario
 from .base import VEHICLE
 from .evaluate import _iou, confidence_by_height
 
-__all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves"]
+__all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves", "background_false_positives"]
 
 
 @dataclass(frozen=True)
@@ -89,6 +89,36 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
                 conf = float(v.scores[ious >= 0.3].max()) if (ious >= 0.3).any() else 0.0
                 matches.append((VEHICLE, float(box[0, 3] - box[0, 1]), conf))
             out[cond.name][name] = confidence_by_height(matches)
+    return out
+
+
+def background_false_positives(detectors: dict, n: int = 200, seed: int = 0, score: float = 0.5, world=None) -> dict:
+    """Share of background-only views (sky, buildings, trees, road; no vehicle or decoy in view) in which
+    a detector puts a ``vehicle`` box of ``score`` or more, any time of day and weather.
+
+    :returns: ``{detector name: {"views": n, "with_vehicle_box": k, "rate": k / n}}``
+    """
+    from scenes.world import World
+
+    camera = CameraSpec()
+    world = world or World(camera)
+    frames = []
+    for i in tqdm(range(n), desc="background views", unit="view"):
+        rng = np.random.default_rng([seed, 99, i])
+        zoom = float(math.exp(rng.uniform(0.0, math.log(camera.zoom_max))))
+        spec = random_scenario(rng, camera=camera, initial_zoom=zoom)
+        hfov = 2 * math.degrees(math.atan(math.tan(math.radians(camera.base_hfov_deg) / 2) / zoom))
+        x, y, _ = route_for(spec).pose(0.0)
+        pan, _ = look_at_angles([*camera.mount_xy_m, camera.mount_height_m], [x, y, 0.8])
+        away = rng.choice([-1, 1]) * rng.uniform(1.5, 8.0) * hfov
+        spec = spec.model_copy(update={"initial_pan_deg": pan + away, "initial_tilt_deg": float(rng.uniform(-10, 8))})
+        frame = world.initialize(spec)
+        if not any(o.visible_fraction > 0 for o in frame.objects):
+            frames.append(frame.rgb)
+    out = {}
+    for name, det in detectors.items():
+        hits = sum(bool(len(d.of_class(VEHICLE)) and d.of_class(VEHICLE).scores.max() >= score) for d in det.detect_batch(frames))
+        out[name] = {"views": len(frames), "with_vehicle_box": int(hits), "rate": hits / max(len(frames), 1)}
     return out
 
 

@@ -63,6 +63,10 @@ _REGISTRY: dict[str, DetectorEntry] = {
     "frcnn-onnx": DetectorEntry(
         "detectors.onnx:OnnxDetector", {"weights": "frcnn.onnx"}, "Faster R-CNN exported to ONNX, run by ONNX Runtime"
     ),
+    "yolox-nano-onnx": DetectorEntry(
+        "detectors.onnx:OnnxDetector", {"weights": "yolox-nano.onnx"},
+        "YOLOX-nano (pixeltable-yolox), trained on rendered scenes, run by ONNX Runtime",
+    ),
     "onnx": DetectorEntry(
         "detectors.onnx:OnnxDetector", {}, "any YOLOv8/YOLOX-style or torchvision-style ONNX model: pass weights=PATH"
     ),

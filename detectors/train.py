@@ -22,7 +22,7 @@ from .registry import WEIGHTS_DIR
 
 __all__ = ["TrainConfig", "train_detector", "TRAINABLE"]
 
-TRAINABLE = ("yolov8n", "ssdlite", "frcnn")
+TRAINABLE = ("yolov8n", "ssdlite", "frcnn", "yolox-nano")
 
 
 @dataclass
@@ -30,7 +30,7 @@ class TrainConfig:
     """One detector training run."""
 
     name: str = "yolov8n"
-    """registry name to train: yolov8n, ssdlite or frcnn"""
+    """what to train: yolov8n, ssdlite, frcnn or yolox-nano"""
     data: str = "runs/datasets/synth"
     """data set folder written by `harness detectors dataset`"""
     epochs: int = 10
@@ -78,6 +78,10 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         from .yolo_train import train_yolo
 
         weights, onnx_path = train_yolo(cfg, data, run_dir)
+    elif cfg.name == "yolox-nano":
+        from .yolox_train import train_yolox
+
+        weights, onnx_path = train_yolox(cfg, data, run_dir)
     else:
         from .torchvision_models import export_torchvision_onnx, save_compact, train_torchvision
 
@@ -90,7 +94,8 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     from .registry import make_detector
 
     samples = load_split(data, "val")
-    det = make_detector(cfg.name, weights=weights)
+    # YOLOX ships as ONNX only (its PyTorch module is needed for training, not in the loop)
+    det = make_detector("onnx", weights=onnx_path) if cfg.name == "yolox-nano" else make_detector(cfg.name, weights=weights)
     ev = evaluate(det, samples)
     curve = confidence_by_height(ev["matches"])
     plot = plot_confidence_curves({cfg.name: curve}, run_dir / "confidence_vs_height.png")
@@ -102,7 +107,7 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         "name": cfg.name,
         "fine_tuned_from": parent,
         "backbone_from": cfg.backbone_from or None,
-        "weights_dtype": "float32" if cfg.name == "yolov8n" else "int8 matrices (per-row scale), float16 rest",
+        "weights_dtype": "float32" if cfg.name in ("yolov8n", "yolox-nano") else "int8 matrices (per-row scale), float16 rest",
         "command": command or " ".join(sys.argv),
         "config": asdict(cfg),
         "dataset": _dataset_size(data),

@@ -145,14 +145,18 @@ def detectors_curves(
             raise UserError(str(e)) from e
         Console().print(f"wrote {path}")
         return
-    from detectors.curves import condition_curves, plot_condition_curves
+    from detectors.curves import background_false_positives, condition_curves, plot_condition_curves
 
     names = detector or ["yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx"]
     dets = {name: make_detector(name) for name in names}
     curves = condition_curves(dets, n=n, seed=seed)
+    background = background_false_positives(dets, n=5 * n, seed=seed)
     out = out or Path("runs/curves/confidence_by_condition.png")
     path = plot_condition_curves(curves, out)
-    out.with_suffix(".json").write_text(json.dumps({"n_per_condition": n, "seed": seed, "curves": curves}, indent=1))
+    out.with_suffix(".json").write_text(json.dumps(
+        {"n_per_condition": n, "seed": seed, "curves": curves, "background_false_positives": background}, indent=1))
+    for name, b in background.items():
+        Console().print(f"{name}: a vehicle box of 0.5+ in {b['with_vehicle_box']}/{b['views']} background-only views ({b['rate']:.1%})")
     Console().print(f"wrote {path} and {out.with_suffix('.json')}")
 
 
@@ -181,7 +185,7 @@ def detectors_bench(frames: int = typer.Option(30, min=1), threads: int = typer.
 
 @detectors_app.command("export")
 def detectors_export(
-    name: str = typer.Argument(..., help="yolov8n, ssdlite or frcnn"),
+    name: str = typer.Argument(..., help="yolov8n, ssdlite, frcnn or yolox-nano"),
     weights: Optional[Path] = typer.Option(None, help="checkpoint (default: the shipped one)"),
     out: Optional[Path] = typer.Option(None, help="ONNX file to write"),
 ) -> None:
@@ -199,8 +203,13 @@ def detectors_export(
 
         src = check_weights(weights or WEIGHTS_DIR / f"{name}.pt")
         path = export_torchvision_onnx(name, src, out or src.with_suffix(".onnx"))
+    elif name == "yolox-nano":
+        from detectors.yolox_train import export_yolox_onnx
+
+        src = check_weights(weights or WEIGHTS_DIR / "yolox-nano.pt")
+        path = export_yolox_onnx(src, out or src.with_suffix(".onnx"))
     else:
-        raise UserError(f"cannot export {name!r}: choose yolov8n, ssdlite or frcnn")
+        raise UserError(f"cannot export {name!r}: choose yolov8n, ssdlite, frcnn or yolox-nano")
     if out and Path(path) != out:
         Path(path).replace(out)
         path = out
@@ -209,7 +218,7 @@ def detectors_export(
 
 @detectors_app.command("train")
 def detectors_train(
-    name: str = typer.Argument(..., help="yolov8n, ssdlite or frcnn"),
+    name: str = typer.Argument(..., help="yolov8n, ssdlite, frcnn or yolox-nano"),
     data: Path = typer.Option(Path("runs/datasets/synth"), help="data set folder"),
     epochs: int = typer.Option(10, min=1),
     batch: int = typer.Option(16, min=1),

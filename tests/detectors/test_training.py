@@ -30,7 +30,7 @@ def test_dataset_layout(tiny_dataset):
             assert cls in ("0", "1") and all(0.0 <= float(v) <= 1.0 for v in box)
 
 
-@pytest.mark.parametrize("name", ["ssdlite", "yolov8n", "frcnn"])
+@pytest.mark.parametrize("name", ["ssdlite", "yolov8n", "frcnn", "yolox-nano"])
 def test_train_validate_export(tiny_dataset, tmp_path, name):
     backbone = str(WEIGHTS_DIR / "ssdlite.pt") if name == "frcnn" and (WEIGHTS_DIR / "ssdlite.pt").is_file() else ""
     cfg = TrainConfig(name=name, data=str(tiny_dataset), epochs=1, batch=4, out=str(tmp_path), install=False, backbone_from=backbone)
@@ -114,3 +114,37 @@ def test_compact_weights_round_trip(tmp_path):
             assert torch.allclose(back[k].float(), v, atol=tol), k
         else:
             assert torch.equal(back[k], v), k
+
+
+def test_peak_score_targets_reach_one_for_each_objects_best_anchor():
+    import torch
+    from ultralytics.utils.tal import TaskAlignedAssigner
+
+    from detectors.yolo_train import peak_score_assigner
+
+    torch.manual_seed(0)
+    ys, xs = torch.meshgrid(torch.arange(4, 64, 8.0), torch.arange(4, 64, 8.0), indexing="ij")
+    anchors = torch.stack([xs.flatten(), ys.flatten()], 1)  # (64, 2) anchor centres, stride 8
+    gt = torch.tensor([[[10.0, 10.0, 30.0, 26.0], [36.0, 30.0, 60.0, 50.0]]])  # two objects
+    labels = torch.tensor([[[0.0], [1.0]]])
+    jitter = torch.randn(1, 64, 4) * 3
+    pd_boxes = torch.cat([anchors - 9, anchors + 9], 1)[None] + jitter  # imperfect boxes: IoU < 1
+    pd_scores = torch.rand(1, 64, 2) * 0.5
+    mask = torch.ones(1, 2, 1)
+    args = (pd_scores, pd_boxes, anchors, labels, gt, mask)
+    _, _, iou_t, fg, idx = TaskAlignedAssigner(topk=5, num_classes=2)(*args)
+    _, _, peak_t, fg2, idx2 = peak_score_assigner()(topk=5, num_classes=2)(*args)
+    assert torch.equal(fg, fg2) and torch.equal(idx, idx2)  # the same assignment
+    for j in range(2):
+        sel = fg[0] & (idx[0] == j)
+        assert 0 < iou_t[0, sel].max() < 0.99  # ultralytics: capped at the best box IoU
+        assert peak_t[0, sel].max() == pytest.approx(1.0)
+        ratio = peak_t[0, sel].sum(-1) / iou_t[0, sel].sum(-1)
+        assert torch.allclose(ratio, ratio[0])  # ranking kept: one scale per object
+
+
+def test_score_target_is_checked(tmp_path):
+    with pytest.raises(DetectorError, match="yolov8n only"):
+        train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), score_target="peak"))
+    with pytest.raises(DetectorError, match="iou or peak"):
+        train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), score_target="max"))
