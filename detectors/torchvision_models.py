@@ -177,6 +177,8 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
     if cfg.backbone_from and not cfg.init:
         n = transfer_backbone(model, cfg.backbone_from)
         print(f"backbone: copied {n} tensors from {cfg.backbone_from}")
+    device = torch.device(getattr(cfg, "device", "cpu"))
+    model.to(device)
     ds = _CocoDataset(data, "train", flip=True)
     loader = DataLoader(ds, batch_size=cfg.batch, shuffle=True, num_workers=0, collate_fn=lambda b: tuple(zip(*b)),
                         generator=torch.Generator().manual_seed(cfg.seed))
@@ -189,7 +191,7 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
     start_epoch = 0
     last = ckpt_dir / "last.pt"
     if cfg.resume and last.is_file():
-        state = torch.load(str(last), map_location="cpu", weights_only=False)
+        state = torch.load(str(last), map_location=device, weights_only=False)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["opt"])
         sched.load_state_dict(state["sched"])
@@ -200,7 +202,9 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
         t0, losses = time.time(), []
         bar = tqdm(loader, desc=f"{cfg.name} epoch {epoch + 1}/{cfg.epochs}", unit="batch")
         for images, targets in bar:
-            loss_dict = model(list(images), list(targets))
+            images = [im.to(device) for im in images]
+            targets = [{k: v.to(device) for k, v in t.items()} for t in targets]
+            loss_dict = model(images, targets)
             loss = sum(loss_dict.values())
             opt.zero_grad()
             loss.backward()
@@ -213,7 +217,7 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
         with log.open("a") as f:
             f.write(json.dumps({"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": round(time.time() - t0, 1)}) + "\n")
     weights = run_dir / f"{cfg.name}.pt"
-    torch.save({"model": model.state_dict()}, weights)
+    torch.save({"model": {k: v.cpu() for k, v in model.state_dict().items()}}, weights)
     return weights
 
 

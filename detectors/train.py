@@ -14,7 +14,7 @@ import platform
 import shutil
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from .base import DetectorError
@@ -47,6 +47,8 @@ class TrainConfig:
     """continue from the last checkpoint in `out`"""
     init: str = ""
     """start from these weights (fine-tuning) instead of from scratch"""
+    device: str = "cpu"
+    """cpu, cuda or auto (CUDA where PyTorch sees a GPU); the model is trained there, validated on the CPU"""
     score_target: str = "iou"
     """yolov8n only: "iou" (ultralytics' task-aligned targets) or "peak" (each object's best anchor towards 1)"""
     backbone_from: str = ""
@@ -68,6 +70,17 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         raise DetectorError("--score-target applies to yolov8n only (the torchvision models score classes directly)")
     if cfg.score_target not in ("iou", "peak"):
         raise DetectorError(f"--score-target must be iou or peak, not {cfg.score_target!r}")
+    if cfg.device not in ("cpu", "cuda", "auto"):
+        raise DetectorError(f"--device must be cpu, cuda or auto, not {cfg.device!r}")
+    from .base import resolve_device
+
+    device = resolve_device(cfg.device, "torch")
+    if device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise DetectorError("--device cuda: PyTorch sees no CUDA GPU here (torch.cuda.is_available() is False)")
+    cfg = replace(cfg, device=device)
     data = Path(cfg.data)
     if not (data / "dataset.json").is_file():
         raise DetectorError(f"no data set at {data}: render one with `harness detectors dataset --out {data}`")

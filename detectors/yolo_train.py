@@ -75,7 +75,7 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
                 imgsz=cfg.imgsz,
                 seed=cfg.seed,
                 deterministic=True,
-                device="cpu",
+                device=0 if cfg.device == "cuda" else "cpu",
                 workers=2,
                 pretrained=bool(cfg.init),  # False would re-initialise even a loaded checkpoint
                 amp=False,

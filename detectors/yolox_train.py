@@ -91,13 +91,15 @@ def train_yolox(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
     model, exp = build_yolox()
     if cfg.init:
         model.load_state_dict(torch.load(cfg.init, map_location="cpu", weights_only=True))
+    device = torch.device(getattr(cfg, "device", "cpu"))
+    model.to(device)
     exp.basic_lr_per_img = (cfg.lr or exp.basic_lr_per_img * 64) / 64
     opt = exp.get_optimizer(cfg.batch)
     ema = ModelEMA(model, 0.9998)
     ckpt_path = run_dir / "last.pt"
     start = 0
     if cfg.resume and ckpt_path.is_file():
-        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        ck = torch.load(ckpt_path, map_location=device, weights_only=False)
         model.load_state_dict(ck["model"])
         ema.ema.load_state_dict(ck["ema"])
         ema.updates = ck["ema_updates"]
@@ -123,7 +125,7 @@ def train_yolox(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
             lr = sched.update_lr(epoch * iters + i + 1)
             for group in opt.param_groups:
                 group["lr"] = lr
-            out = model(imgs.float(), targets.float())
+            out = model(imgs.float().to(device), targets.float().to(device))
             opt.zero_grad()
             out["total_loss"].backward()
             opt.step()
@@ -136,5 +138,5 @@ def train_yolox(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
         with log.open("a") as f:
             f.write(json.dumps({"epoch": epoch + 1, "loss": total / max(iters, 1), "seconds": round(time.time() - t0, 1)}) + "\n")
     weights = run_dir / "yolox-nano.pt"
-    torch.save(ema.ema.state_dict(), weights)
+    torch.save({k: v.cpu() for k, v in ema.ema.state_dict().items()}, weights)
     return weights, export_yolox_onnx(weights, run_dir / "yolox-nano.onnx")

@@ -23,6 +23,6 @@ cells:
   - {name: drive day, distribution: {routes: [drive], hours: [8.5, 16.0]}, cycle: {weathers: [clear, overcast, fog, rain, snow], speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
   - {name: drive dusk, distribution: {routes: [drive], hours: [17.4, 18.35]}, cycle: {weathers: [clear, overcast, fog, rain, snow], speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
   - {name: drive night, distribution: {routes: [drive], hours: [20.0, 28.0]}, cycle: {weathers: [clear, overcast, fog, rain, snow], speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
-episodes: {quick: 1, paper: 10}
+episodes: {quick: 2, paper: 10}
 max_steps: 128
 seed: 700

@@ -148,3 +148,13 @@ def test_score_target_is_checked(tmp_path):
         train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), score_target="peak"))
     with pytest.raises(DetectorError, match="iou or peak"):
         train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), score_target="max"))
+
+
+def test_training_device_is_checked(tmp_path):
+    import torch
+
+    with pytest.raises(DetectorError, match="cpu, cuda or auto"):
+        train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), device="tpu"))
+    if not torch.cuda.is_available():
+        with pytest.raises(DetectorError, match="no CUDA GPU"):
+            train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), device="cuda"))
