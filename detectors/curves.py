@@ -21,7 +21,7 @@ from scenes.routes import route_for
 from scenes.spec import CameraSpec, random_scenario
 
 from .base import VEHICLE
-from .evaluate import _iou, confidence_by_height
+from .evaluate import _iou, confidence_by_height, save_figure
 
 __all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves", "background_false_positives"]
 
@@ -148,9 +148,4 @@ def plot_condition_curves(curves: dict, out: Path | str) -> Path:
     axes[0][0].set_ylim(0, 1.02)
     axes[0][-1].legend(fontsize=7, loc="lower right")
     fig.suptitle("Confidence against size, per condition (camera centred on the target; dotted: the 0.9 success level)", fontsize=10)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)

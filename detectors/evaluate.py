@@ -17,7 +17,7 @@ import numpy as np
 
 from .base import DECOY, VEHICLE, Detections, Detector
 
-__all__ = ["ValSample", "load_split", "evaluate", "confidence_by_height", "plot_confidence_curves", "plot_shipped_curves", "HEIGHT_BINS"]
+__all__ = ["ValSample", "load_split", "evaluate", "confidence_by_height", "plot_confidence_curves", "plot_shipped_curves", "save_figure", "HEIGHT_BINS"]
 
 #: pixel-height bins of the confidence curve
 HEIGHT_BINS = (0, 6, 10, 16, 24, 32, 48, 64, 96, 1000)
@@ -121,6 +121,13 @@ def plot_confidence_curves(curves: dict[str, list[dict]], out: Path | str, title
     ax.grid(alpha=0.3)
     ax.legend()
     ax.set_title(title or "Detector confidence rises with target size (held-out rendered scenes)")
+    return save_figure(fig, out)
+
+
+def save_figure(fig, out: Path | str) -> Path:
+    """Lay out, write (creating the folder) and close a matplotlib figure."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
