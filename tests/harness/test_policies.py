@@ -156,3 +156,21 @@ def test_oracle_zooms_past_a_e_only_while_confidence_rises():
     for _ in range(60):
         obs, _, _, _, info = env.step(oracle.act(obs, info))
     assert _area(info, cam) > 2.5 * policy.a_e  # kept zooming while it helped
+
+
+def test_oracle_keeps_a_driving_target_in_view():
+    from scenes.spec import ScenarioSpec
+
+    spec = ScenarioSpec(seed=7, route="drive", speed_level=4, hour=12.0, aim_offset_frac=0.3)
+    from harness.env import PTZEnv
+    from harness.policies import OraclePolicy
+
+    env = PTZEnv(detector=_ConstantDetector(0.95), reward={"success_steps": 10**6})
+    policy = OraclePolicy(spec.camera)
+    obs, info = env.reset(seed=0, options={"scenario": spec})
+    in_view = []
+    for _ in range(80):
+        obs, _, _, _, info = env.step(policy.act(obs, info))
+        in_view.append(info["gt_box"] is not None)
+    assert all(in_view[10:])  # once found, never lost while it drives
+    assert info["zoom"] > 1.0  # and it zoomed in on it
