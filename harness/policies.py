@@ -140,33 +140,41 @@ class OraclePolicy(ServoPolicy):
     target's true box whatever the detector says, and turns towards the target
     when it is out of view. It zooms to the expected area ``a_e``; if the
     detector is not sure there (confidence at most ``success_conf``) it keeps
-    zooming while each zoom-in raises the confidence, up to a box covering a
-    quarter of the frame, and holds. A learned policy is read against it.
+    zooming while zooming raises the confidence, up to a box covering a
+    quarter of the frame, and holds. It stops after ``patience`` zoom-ins in a
+    row that did not raise the confidence above the best seen: one step's
+    sensor noise is no reason to give up. A learned policy is read against it.
 
     :param success_conf: the success rule's confidence threshold.
+    :param patience: zoom-ins past ``a_e`` in a row without a new best confidence before it holds.
     """
 
     name = "oracle"
 
     def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6,
-                 success_conf: float = 0.9):
+                 success_conf: float = 0.9, patience: int = 2):
         super().__init__(camera, a_e, G, margin)
         self.success_conf = success_conf
+        self.patience = patience
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
-        self._last_conf: float | None = None
+        self._best_conf = 0.0
         self._zoomed_past_a_e = False  # the last action zoomed in beyond a_e
-        self._zooming_helps = True
+        self._fruitless = 0  # zoom-ins past a_e in a row without a new best confidence
+
+    @property
+    def _zooming_helps(self) -> bool:
+        return self._fruitless < self.patience
 
     def act(self, obs, info) -> int:
         cam = self.camera
         zoom = float(info.get("zoom", cam.zoom_min))
         conf = float(info.get("confidence", 0.0))
-        if self._zoomed_past_a_e and self._last_conf is not None and conf <= self._last_conf:
-            self._zooming_helps = False  # for the rest of the episode
+        if self._zoomed_past_a_e and self._zooming_helps:
+            self._fruitless = 0 if conf > self._best_conf else self._fruitless + 1
+        self._best_conf = max(self._best_conf, conf)
         self._zoomed_past_a_e = False
-        self._last_conf = conf
         box = info.get("gt_box")
         if box is None:  # out of view: turn towards where the target is
             return self._turn_towards(info)

@@ -147,9 +147,9 @@ def test_oracle_zooms_past_a_e_only_while_confidence_rises():
 
     spec = ScenarioSpec(seed=5, route="far", hour=12.0, aim_offset_frac=0.0)
     cam = spec.camera
-    flat, _, policy = _run_oracle(spec, score=0.5)  # unsure and never surer: one try past a_e, then hold
+    flat, _, policy = _run_oracle(spec, score=0.5)  # unsure and never surer: `patience` tries past a_e, then hold
     f = cam.zoom_area_factor(flat["zoom"])
-    assert _area(flat, cam) <= policy.a_e * f**2
+    assert _area(flat, cam) <= policy.a_e * f ** (policy.patience + 1)
     env = PTZEnv(detector=_RisingDetector(), reward={"success_steps": 10**6})
     oracle = OraclePolicy(cam)
     obs, info = env.reset(seed=0, options={"scenario": spec})
