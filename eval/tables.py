@@ -20,7 +20,7 @@ import yaml
 
 from .suite import BASELINES
 
-__all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group"]
+__all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group", "premise_summary"]
 
 PAPER = yaml.safe_load((Path(__file__).resolve().parent / "paper_reference.yaml").read_text())
 GOALS = PAPER["goals"]  # the goal each table's note checks, beside the paper's numbers
@@ -363,6 +363,20 @@ def premise(results, suite: str = "premise", primary: str | None = None) -> Tabl
     return t
 
 
+def premise_summary(results, suite: str = "premise", policy: str = "oracle") -> dict:
+    """Per detector, scene group and target kind: ``policy``'s median held confidence and successes (for model cards)."""
+    out: dict = {}
+    for r in results:
+        if r["suite"] != suite or r["policy"] != policy or "conditions" not in r:
+            continue
+        kind = "driving" if r["conditions"]["route"] == "drive" else "static"
+        out.setdefault(r["detector"], {}).setdefault(f"{premise_group(r['conditions'])}, {kind}", []).append(r)
+    return {det: {key: {"held_confidence_median": round(float(np.median([r["final_conf"] for r in eps])), 4),
+                        "successes": sum(bool(r["success"]) for r in eps), "episodes": len(eps)}
+                  for key, eps in sorted(groups.items())}
+            for det, groups in sorted(out.items())}
+
+
 def smoke(results, suite: str = "smoke", primary: str | None = None) -> Table | None:
     res = [r for r in results if r["suite"] == suite]
     if not res:
@@ -443,4 +457,9 @@ def write_tables(results: list[dict], out: Path | str, tables_by_suite: dict[str
             written.append(p)
     (out / "tables.md").write_text("\n\n".join(t.markdown() for t in tables))
     written.append(out / "tables.md")
+    if any(t.key == "premise" for t in tables):
+        import json
+
+        (out / "premise_summary.json").write_text(json.dumps(premise_summary(results), indent=1))
+        written.append(out / "premise_summary.json")
     return written

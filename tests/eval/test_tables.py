@@ -146,6 +146,10 @@ def test_premise_table_checks_the_oracle_in_daylight():
     assert "(3/4)" in rows[("daylight: clear, overcast, rain", "driving")][5]
     assert rows[("daylight: clear, overcast, rain", "static")][8].startswith("0% [")  # servo never succeeded
     assert ("night, any weather", "static") in rows
+    from eval.tables import premise_summary
+
+    summary = premise_summary(rs)["yolov8n-onnx"]
+    assert summary["daylight: clear, overcast, rain, driving"] == {"held_confidence_median": 0.96, "successes": 3, "episodes": 4}
     note = t.notes[0]
     assert "Falls short" in note and "driving success 75% < 85%" in note and "static" not in note.split("Falls short")[1]
 
