@@ -177,7 +177,7 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
     if cfg.backbone_from and not cfg.init:
         n = transfer_backbone(model, cfg.backbone_from)
         print(f"backbone: copied {n} tensors from {cfg.backbone_from}")
-    device = torch.device(getattr(cfg, "device", "cpu"))
+    device = torch.device(cfg.device)
     model.to(device)
     ds = _CocoDataset(data, "train", flip=True)
     loader = DataLoader(ds, batch_size=cfg.batch, shuffle=True, num_workers=0, collate_fn=lambda b: tuple(zip(*b)),

@@ -68,8 +68,10 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         raise DetectorError("--backbone-from applies to frcnn only (it takes SSDlite's MobileNetV3 backbone)")
     if cfg.score_target != "iou" and cfg.name != "yolov8n":
         raise DetectorError("--score-target applies to yolov8n only (the torchvision models score classes directly)")
-    if cfg.score_target not in ("iou", "peak"):
-        raise DetectorError(f"--score-target must be iou or peak, not {cfg.score_target!r}")
+    from .yolo_train import SCORE_TARGETS
+
+    if cfg.score_target not in SCORE_TARGETS:
+        raise DetectorError(f"--score-target must be {' or '.join(SCORE_TARGETS)}, not {cfg.score_target!r}")
     if cfg.device not in ("cpu", "cuda", "auto"):
         raise DetectorError(f"--device must be cpu, cuda or auto, not {cfg.device!r}")
     from .base import resolve_device

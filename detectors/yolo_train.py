@@ -56,11 +56,9 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
     ultralytics_offline()
     from ultralytics import YOLO
 
-    targets = getattr(cfg, "score_target", "iou")
-    if targets not in SCORE_TARGETS:
-        raise ValueError(f"score_target must be one of {SCORE_TARGETS}, not {targets!r}")
     # the loss looks its assigner class up when it is built, at the first training batch
-    patch = mock.patch("ultralytics.utils.loss.TaskAlignedAssigner", peak_score_assigner()) if targets == "peak" else nullcontext()
+    peak = cfg.score_target == "peak"
+    patch = mock.patch("ultralytics.utils.loss.TaskAlignedAssigner", peak_score_assigner()) if peak else nullcontext()
     last = run_dir / "train" / "weights" / "last.pt"
     with patch:
         if cfg.resume and last.is_file():

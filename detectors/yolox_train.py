@@ -91,9 +91,10 @@ def train_yolox(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
     model, exp = build_yolox()
     if cfg.init:
         model.load_state_dict(torch.load(cfg.init, map_location="cpu", weights_only=True))
-    device = torch.device(getattr(cfg, "device", "cpu"))
+    device = torch.device(cfg.device)
     model.to(device)
-    exp.basic_lr_per_img = (cfg.lr or exp.basic_lr_per_img * 64) / 64
+    if cfg.lr:  # --lr is YOLOX's learning rate for a batch of 64, as its configs give it
+        exp.basic_lr_per_img = cfg.lr / 64
     opt = exp.get_optimizer(cfg.batch)
     ema = ModelEMA(model, 0.9998)
     ckpt_path = run_dir / "last.pt"

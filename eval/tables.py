@@ -292,6 +292,11 @@ def premise_group(conditions: dict) -> str | None:
     return None
 
 
+def _premise_key(r: dict) -> tuple[str | None, str]:
+    """An episode's (scene group, target kind): what the premise table and summary group by."""
+    return premise_group(r["conditions"]), "driving" if r["conditions"]["route"] == "drive" else "static"
+
+
 def rate(successes: int, n: int) -> str:
     """A success rate with its 95% Wilson interval (exact enough at n = 1-30, never outside 0-100%)."""
     if n == 0:
@@ -336,8 +341,7 @@ def premise(results, suite: str = "premise", primary: str | None = None) -> Tabl
     for det in sorted({r["detector"] for r in res}):
         for label, _, _ in PREMISE_GROUPS:
             for kind in ("static", "driving"):
-                sel = [r for r in res if r["detector"] == det and premise_group(r["conditions"]) == label
-                       and (r["conditions"]["route"] == "drive") == (kind == "driving")]
+                sel = [r for r in res if r["detector"] == det and _premise_key(r) == (label, kind)]
                 if not sel:
                     continue
                 first = [r["first_conf"] for r in sel if r["policy"] == pols[0]]
@@ -369,8 +373,8 @@ def premise_summary(results, suite: str = "premise", policy: str = "oracle") -> 
     for r in results:
         if r["suite"] != suite or r["policy"] != policy or "conditions" not in r:
             continue
-        kind = "driving" if r["conditions"]["route"] == "drive" else "static"
-        out.setdefault(r["detector"], {}).setdefault(f"{premise_group(r['conditions'])}, {kind}", []).append(r)
+        group, kind = _premise_key(r)
+        out.setdefault(r["detector"], {}).setdefault(f"{group}, {kind}", []).append(r)
     return {det: {key: {"held_confidence_median": round(float(np.median([r["final_conf"] for r in eps])), 4),
                         "successes": sum(bool(r["success"]) for r in eps), "episodes": len(eps)}
                   for key, eps in sorted(groups.items())}

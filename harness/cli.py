@@ -148,9 +148,12 @@ def detectors_curves(
     from detectors.curves import background_false_positives, condition_curves, plot_condition_curves
 
     names = detector or ["yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx"]
+    from scenes.world import World
+
     dets = {name: make_detector(name) for name in names}
-    curves = condition_curves(dets, n=n, seed=seed)
-    background = background_false_positives(dets, n=5 * n, seed=seed)
+    world = World()  # one SAPIEN scene for both measurements
+    curves = condition_curves(dets, n=n, seed=seed, world=world)
+    background = background_false_positives(dets, n=5 * n, seed=seed, world=world)
     out = out or Path("runs/curves/confidence_by_condition.png")
     path = plot_condition_curves(curves, out)
     out.with_suffix(".json").write_text(json.dumps(
