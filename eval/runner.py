@@ -30,11 +30,12 @@ class RunError(UserError, RuntimeError):
 
 
 def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]] = None, policy: Optional[str] = None,
-              log_dir: Optional[Path] = None, run_id: str = "run") -> list[EpisodeJob]:
+              log_dir: Optional[Path] = None, run_id: str = "run", log_sample: Optional[int] = None) -> list[EpisodeJob]:
     """Every episode of every suite, in a fixed order.
 
     :param detectors: replace each suite's detectors.
     :param policy: replace each suite's learned policies (baselines stay).
+    :param log_sample: log only the first N episodes of each cell, policy and detector (None: all).
     """
     jobs = []
     for suite in suites:
@@ -48,7 +49,8 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
                         jobs.append(EpisodeJob(
                             id=f"{suite.name}/{cell.name}/{det}/{pol}/{ep}", suite=suite.name, cell=cell.name, detector=det,
                             policy=pol, episode=ep, seed=suite.seed * 1000 + ci * 100 + ep, scenario_json=spec.model_dump_json(),
-                            max_steps=suite.max_steps, log_dir=str(log_dir) if log_dir else None, run_id=run_id,
+                            max_steps=suite.max_steps, run_id=run_id,
+                            log_dir=str(log_dir) if log_dir and (log_sample is None or ep < log_sample) else None,
                         ))
     return jobs
 
@@ -122,11 +124,16 @@ def _ray_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
 
 def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
               policy: Optional[str] = None, workers: int = 1, executor: str = "local", resume: bool = False,
-              log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None) -> Path:
+              log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None,
+              log_sample: Optional[int] = None) -> Path:
     """Run (or resume) a suite; returns the run folder.
 
     :param log_episodes: write an MCAP and a Rerun file per episode under ``RUN_DIR/episodes``.
+    :param log_sample: with ``log_episodes``, only for the first N episodes of each cell, policy and
+        detector (a paper-scale run's logs would be gigabytes; its results file holds every episode).
     """
+    if log_sample is not None and log_sample < 0:
+        raise SuiteError(f"--log-sample must be 0 or more, got {log_sample}")
     if scale not in ("quick", "paper"):
         raise SuiteError(f"--scale must be 'quick' or 'paper', got {scale!r}")
     if executor not in ("local", "ray"):
@@ -158,7 +165,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     meta_path.write_text(json.dumps(meta, indent=2))
     members = expand_suite(suite)
     log_dir = run_dir / "episodes" if log_episodes else None
-    jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name)
+    jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name, log_sample=log_sample)
     done = {r["id"] for r in read_results(run_dir)}
     todo = [j for j in jobs if j.id not in done]
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +21,7 @@ import yaml
 
 from .suite import BASELINES
 
-__all__ = ["Stat", "stat", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group", "premise_summary"]
+__all__ = ["Stat", "stat", "stat_across_seeds", "diff_ci", "seed_of", "seed_groups", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group", "premise_summary"]
 
 PAPER = yaml.safe_load((Path(__file__).resolve().parent / "paper_reference.yaml").read_text())
 GOALS = PAPER["goals"]  # the goal each table's note checks, beside the paper's numbers
@@ -60,6 +61,76 @@ def stat(values, seeds=None) -> Stat:
     else:
         lo = hi = mean
     return Stat(mean, std, lo, hi, n, len(set(seeds)) if seeds is not None else n)
+
+
+SEED_SUFFIX = re.compile(r"^(?P<base>.+)-seed(?P<k>\d+)$")
+
+
+def seed_of(policy: str) -> tuple[str, int]:
+    """``dqn-seed2`` -> ``("dqn", 2)``; a policy without the suffix is seed 0 of itself."""
+    m = SEED_SUFFIX.match(policy)
+    return (m["base"], int(m["k"])) if m else (policy, 0)
+
+
+def seed_groups(pols: list[str]) -> dict[str, list[str]]:
+    """Label ``"dqn (3 seeds)"`` -> its member policies, for every learned policy run with more than one seed."""
+    groups: dict[str, list[str]] = {}
+    for p in pols:
+        if p not in BASELINES:
+            groups.setdefault(seed_of(p)[0], []).append(p)
+    return {f"{base} ({len(members)} seeds)": sorted(members, key=lambda m: seed_of(m)[1])
+            for base, members in groups.items() if len(members) > 1}
+
+
+def stat_across_seeds(per_seed: list[list[float]], n_resamples: int = 2000) -> Stat:
+    """Mean over seeds of each seed's mean, the std of those means, and a 95% hierarchical-bootstrap interval.
+
+    Each resample draws seeds with replacement, then episodes with replacement within each drawn
+    seed (two-level bootstrap), so the interval carries both seed-to-seed and episode-to-episode spread.
+    """
+    per_seed = [np.asarray(v, float) for v in per_seed if len(v)]
+    if not per_seed:
+        return Stat(math.nan, math.nan, math.nan, math.nan, 0, 0)
+    means = np.array([v.mean() for v in per_seed])
+    rng = np.random.default_rng(0)
+    k = len(per_seed)
+    boots = np.empty(n_resamples)
+    for b in range(n_resamples):
+        picks = rng.integers(k, size=k)
+        boots[b] = np.mean([per_seed[i][rng.integers(len(per_seed[i]), size=len(per_seed[i]))].mean() for i in picks])
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return Stat(float(means.mean()), float(means.std(ddof=1)) if k > 1 else 0.0, float(lo), float(hi),
+                int(sum(len(v) for v in per_seed)), k)
+
+
+def diff_ci(a: dict, b: dict, digits: int = 3, pct: bool = False) -> str:
+    """Mean of ``a`` minus mean of ``b`` with a 95% percentile-bootstrap interval of the difference.
+
+    ``a`` and ``b`` map episode index -> value. Episodes with one index share a scenario across
+    policies, so where both cover the same episodes the bootstrap resamples them in pairs; otherwise
+    each side is resampled on its own. A ``*`` marks an interval that excludes 0.
+    """
+    if not a or not b:
+        return "–"
+    rng = np.random.default_rng(0)
+    n_resamples = 2000
+    if set(a) == set(b):
+        keys = sorted(a)
+        d = np.array([a[k] - b[k] for k in keys], float)
+        delta = float(d.mean())
+        boots = d[rng.integers(len(d), size=(n_resamples, len(d)))].mean(axis=1)
+        how = "paired"
+    else:
+        x, y = np.array(list(a.values()), float), np.array(list(b.values()), float)
+        delta = float(x.mean() - y.mean())
+        boots = (x[rng.integers(len(x), size=(n_resamples, len(x)))].mean(axis=1)
+                 - y[rng.integers(len(y), size=(n_resamples, len(y)))].mean(axis=1))
+        how = "unpaired"
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    k, unit, d_ = (100.0, " pp", 0) if pct else (1.0, "", digits)
+    star = "*" if lo > 0 or hi < 0 else ""
+    f = lambda v: f"{round(v * k, d_) + 0.0:+.{d_}f}"  # noqa: E731 - "+ 0.0": no "-0.000"
+    return f"{f(delta)}{unit} [{f(lo)}, {f(hi)}]{star} ({how}, n={len(a)}/{len(b)})"
 
 
 @dataclass
@@ -102,13 +173,57 @@ def _by(results, **kw):
 
 
 def _policies(results, suite):
-    """Learned policies in the order they appear, then the baselines in :data:`BASELINES` order."""
+    """Learned policies in the order they appear (each seed group's row after its last seed), then the
+    baselines in :data:`BASELINES` order."""
     order = []
     for r in results:
         if r["suite"] == suite and r["policy"] not in order:
             order.append(r["policy"])
     learned = [p for p in order if p not in BASELINES]
+    for label, members in seed_groups(learned).items():
+        learned.insert(max(learned.index(m) for m in members) + 1, label)
     return learned + [p for p in BASELINES if p in order]
+
+
+def _members(policy: str, pols: list[str]) -> list[str]:
+    """The policies behind a column: a seed group's seeds, or the policy itself."""
+    return seed_groups([p for p in pols if p not in BASELINES and "seeds)" not in p]).get(policy, [policy])
+
+
+def _pstat(res, policy: str, pols: list[str], value, **kw) -> Stat:
+    """``value(r)`` over ``policy``'s episodes matching ``kw``; a seed group's across its seeds."""
+    members = _members(policy, pols)
+    if len(members) == 1:
+        sel = _by(res, policy=policy, **kw)
+        return stat([value(r) for r in sel], [r["seed"] for r in sel])
+    return stat_across_seeds([[value(r) for r in _by(res, policy=m, **kw)] for m in members])
+
+
+def _per_episode(res, policy: str, pols: list[str], value, **kw) -> dict:
+    """Episode index -> ``value``, averaged over a seed group's seeds (they share each episode's scenario)."""
+    acc: dict = {}
+    for m in _members(policy, pols):
+        for r in _by(res, policy=m, **kw):
+            acc.setdefault((r.get("detector"), r["episode"]), []).append(value(r))
+    return {k: float(np.mean(v)) for k, v in acc.items()}
+
+
+def _versus(res, main: str | None, pols: list[str], value, pct: bool = False, digits: int = 3, **kw) -> list[str]:
+    """``main`` minus servo and minus oracle (bootstrap CI of the difference), where both were run."""
+    out = []
+    for base in ("servo", "oracle"):
+        if base in pols:
+            out.append(diff_ci(_per_episode(res, main, pols, value, **kw), _per_episode(res, base, pols, value, **kw),
+                               digits=digits, pct=pct) if main else "–")
+    return out
+
+
+def _versus_header(main: str | None, pols: list[str], what: str) -> list[str]:
+    return [f"{what}: {main or 'learned'} − {b} [95% CI]" for b in ("servo", "oracle") if b in pols]
+
+
+_SIGNIFICANCE_NOTE = ("Differences: mean of the first policy minus the baseline, 95% percentile-bootstrap CI "
+                      "(paired by episode where both ran the same scenarios); * marks a CI that excludes 0.")
 
 
 def _primary(pols: list[str], named: str | None = None) -> str | None:
@@ -121,6 +236,9 @@ def _primary(pols: list[str], named: str | None = None) -> str | None:
     if named is not None:
         return named if named in pols else None
     learned = [p for p in pols if p not in BASELINES and "-no-" not in p]
+    groups = [p for p in learned if p.startswith("dqn (") and p.endswith("seeds)")]
+    if groups:  # judge the full model across its seeds
+        return groups[0]
     return "dqn" if "dqn" in learned else (learned[0] if learned else None)
 
 
@@ -144,7 +262,8 @@ def table1(results, suite: str = "confidence", primary: str | None = None) -> Ta
         return None
     pols = _policies(res, suite)
     main = _primary(pols, primary)
-    header = ["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols] + [f"gain with {main or 'a learned policy'}", "paper alone", "paper + method"]
+    header = (["detector", "alone (first frame)"] + [f"+ {p} (last 20 steps)" for p in pols]
+              + [f"gain with {main or 'a learned policy'}"] + _versus_header(main, pols, "confidence") + ["paper alone", "paper + method"])
     t = Table("table1", "Table 1: detection confidence, detector alone vs detector + policy (mean ± std [95% CI] (n))", header)
     gains, shortfalls = [], []
     dets = sorted({r["detector"] for r in res})  # a fixed order, whichever worker finished first
@@ -155,8 +274,7 @@ def table1(results, suite: str = "confidence", primary: str | None = None) -> Ta
         cells = [det, alone.fmt()]
         main_stat = None
         for p in pols:
-            sel = _by(res, detector=det, policy=p)
-            s = stat([r["final_conf"] for r in sel], [r["seed"] for r in sel])
+            s = _pstat(res, p, pols, lambda r: r["final_conf"], detector=det)
             cells.append(s.fmt())
             if p == main:
                 main_stat = s
@@ -168,11 +286,13 @@ def table1(results, suite: str = "confidence", primary: str | None = None) -> Ta
                 shortfalls.append(f"{det} + {main} reaches {main_stat.mean:.3f} < {GOALS['table1_confidence']}")
         else:
             cells.append("–")
+        cells += _versus(res, main, pols, lambda r: r["final_conf"], detector=det)
         ref = PAPER["table1"].get(PAPER["table1_match"].get(det, ""), None)
         cells += [f"{ref['alone'][0]:.3f} ± {ref['alone'][1]:.3f}", f"{ref['policy'][0]:.3f} ± {ref['policy'][1]:.3f}"] if ref else ["–", "–"]
         t.rows.append(cells)
     if gains:
         t.notes.append(f"Average gain with {main}: {np.mean(gains):+.1f}% (paper: +{PAPER['table1']['average_improvement_pct']:.1f}%).")
+    t.notes.append(_SIGNIFICANCE_NOTE)
     t.notes.append(_goal(f"every detector + {main or 'policy'} at mean confidence {GOALS['table1_confidence']} or more", main, shortfalls, "; "))
     return t
 
@@ -184,24 +304,25 @@ def _reward_table(results, suite, key, title, ref_key, primary=None) -> Table | 
         return None
     pols = _policies(res, suite)
     main = _primary(pols, primary)
-    header = ["scene"] + [f"{p}: R_total" for p in pols] + [f"{main or 'learned policy'} success", "paper R_total"]
+    header = (["scene"] + [f"{p}: R_total" for p in pols] + [f"{main or 'learned policy'} success"]
+              + _versus_header(main, pols, "R_total") + ["paper R_total"])
     t = Table(key, title, header)
     short = []
     for cell in _cells(res, suite):
         row = [cell]
         for p in pols:
-            sel = _by(res, cell=cell, policy=p)
-            s = stat([r["R_total"] for r in sel], [r["seed"] for r in sel])
+            s = _pstat(res, p, pols, lambda r: r["R_total"], cell=cell)
             row.append(s.fmt(1))
             if p == main and s.n and s.mean < goal:
                 short.append(f"{cell} {s.mean:.1f}")
-        sel = _by(res, cell=cell, policy=main)
-        row.append(stat([float(r["success"]) for r in sel]).fmt(pct=True) if sel else "–")
+        ok = _pstat(res, main, pols, lambda r: float(r["success"]), cell=cell) if main else None
+        row.append(ok.fmt(pct=True) if ok is not None and ok.n else "–")
+        row += _versus(res, main, pols, lambda r: r["R_total"], digits=1, cell=cell)
         ref = PAPER[ref_key].get(cell)
         row.append(f"{ref[0]:.3f} ± {ref[1]:.3f}" if ref else "–")
         t.rows.append(row)
     t.notes.append(_goal(f"{main or 'the learned policy'} R_total at least {goal:.0f} in every row", main, short))
-    t.notes.append("R_total = sum of clipped step rewards + (300 - s_t) on success; about 300 is the maximum.")
+    t.notes.append("R_total = sum of clipped step rewards + (300 - s_t) on success; about 300 is the maximum. " + _SIGNIFICANCE_NOTE)
     return t
 
 
@@ -218,12 +339,12 @@ def table3(results, suite: str = "false-target", primary: str | None = None) -> 
     for cell in _cells(res, suite):
         row = [cell]
         for p in pols:
-            sel = _by(res, cell=cell, policy=p)
+            sel = [r for m in _members(p, pols) for r in _by(res, cell=cell, policy=m)]
             k = sum(bool(r.get("judged_false")) for r in sel)
             row.append(f"{'Yes' if sel and k == len(sel) else 'No'} ({k}/{len(sel)})")
             if p == main and sel and k < len(sel):
                 short.append(cell)
-        sel = _by(res, cell=cell, policy=main)
+        sel = [r for m in (_members(main, pols) if main else []) for r in _by(res, cell=cell, policy=m)]
         row.append(f"{sum(bool(r.get('mistaken_at_start')) for r in sel)}/{len(sel)}")
         steps = [r["judged_false_step"] for r in sel if r.get("judged_false_step") is not None]
         row.append(f"{np.median(steps):.0f}" if steps else "–")
@@ -246,16 +367,21 @@ def table4(results, suite: str = "ablation", primary: str | None = None) -> Tabl
     for p in pols:
         row = [p]
         for c in cells:
-            sel = _by(res, cell=c, policy=p)
-            s = stat([float(r["success"]) for r in sel], [r["seed"] for r in sel])
+            s = _pstat(res, p, pols, lambda r: float(r["success"]), cell=c)
             row.append(s.fmt(pct=True))
             if p == main and s.n and s.mean < GOALS["table4_success"]:
                 short.append(f"{c} {s.mean * 100:.0f}%")
         t.rows.append(row)
+    for base in ("servo", "oracle"):
+        if main and base in pols:
+            t.rows.append([f"{main} − {base} [95% CI]"] + [
+                diff_ci(_per_episode(res, main, pols, lambda r: float(r["success"]), cell=c),
+                        _per_episode(res, base, pols, lambda r: float(r["success"]), cell=c), pct=True) for c in cells])
     ref = PAPER["table4"]["full_model"]
     t.rows.append(["paper, full model"] + [f"{ref[c] * 100:.0f}%" if c in ref else "–" for c in cells])
     t.notes.append(_goal(f"the full model ({main or 'dqn'}) at {GOALS['table4_success']:.0%} success or more in every scene", main, short))
-    t.notes.append("The paper's ablation rows lost their check marks in our copy: compare the full model and the ordering only.")
+    t.notes.append("The paper's ablation rows lost their check marks in our copy: compare the full model and the ordering only. "
+                   + _SIGNIFICANCE_NOTE)
     return t
 
 
@@ -268,8 +394,8 @@ def cross_domain(results, suite: str = "cross-domain", primary: str | None = Non
     t = Table("cross_domain", "Cross-domain: daylight vs night, fog and snow", header)
     for c in _cells(res, suite):
         row = [c]
-        row += [stat([r["final_conf"] for r in _by(res, cell=c, policy=p)]).fmt() for p in pols]
-        row += [stat([float(r["success"]) for r in _by(res, cell=c, policy=p)]).fmt(pct=True) for p in pols]
+        row += [_pstat(res, p, pols, lambda r: r["final_conf"], cell=c).fmt() for p in pols]
+        row += [_pstat(res, p, pols, lambda r: float(r["success"]), cell=c).fmt(pct=True) for p in pols]
         t.rows.append(row)
     return t
 

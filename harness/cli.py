@@ -357,6 +357,8 @@ def run(
     out: Optional[Path] = typer.Option(None, help="run folder (default runs/SUITE-SCALE)"),
     resume: bool = typer.Option(False, help="continue an interrupted run, skipping finished episodes"),
     logs: bool = typer.Option(True, help="write an MCAP and a Rerun file per episode"),
+    log_sample: Optional[int] = typer.Option(None, min=0, help="log only the first N episodes of each cell, policy and "
+                                             "detector (default: all; the results file always holds every episode)"),
 ) -> None:
     """Run a named experiment suite, then write its tables and figures."""
     from eval.report import write_report
@@ -365,7 +367,7 @@ def run(
     out = out or Path("runs") / f"{suite}-{scale}"
     dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
     run_dir = run_suite(suite, scale=scale, out=out, detectors=dets, policy=policy, workers=workers, executor=executor,
-                        resume=resume, log_episodes=logs)
+                        resume=resume, log_episodes=logs, log_sample=log_sample)
     tables_dir = write_report(run_dir, run_dir / "tables")
     # plain print: rich would wrap long table rows at 80 columns when not on a terminal
     print((tables_dir / "tables.md").read_text())

@@ -231,8 +231,19 @@ class DQNPolicy:
         return int(action)
 
 
+def _shipped() -> dict[str, str]:
+    """Policy name -> folder under harness/shipped_policies/ holding a ``policy.zip``.
+
+    The folder ``dqn_no_rpos`` ships the policy ``dqn-no-rpos``; a further seed of a policy ships
+    as ``NAME_seedK`` (``dqn-seed1``), the daylight-only one as ``dqn_day`` (``dqn-day``).
+    """
+    if not POLICIES_DIR.is_dir():
+        return {}
+    return {d.name.replace("_", "-"): d.name for d in sorted(POLICIES_DIR.iterdir()) if (d / "policy.zip").is_file()}
+
+
 #: name -> shipped DQN policies (folders under harness/shipped_policies/)
-_SHIPPED = {"dqn": "dqn", "dqn-no-rthres": "dqn_no_rthres", "dqn-no-rpos": "dqn_no_rpos", "dqn-no-rcon": "dqn_no_rcon"}
+_SHIPPED = _shipped()
 POLICY_NAMES = ("static", "random", "servo", "oracle", *_SHIPPED)
 
 

@@ -15,9 +15,12 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
 import yaml
 
-__all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy"]
+__all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy", "SuccessInfo",
+           "learning_curve", "plot_learning_curve", "machine"]
 
 
 @dataclass
@@ -163,12 +166,26 @@ def load_config(path: Path | str | None = None, overrides: list[str] | None = No
     return DQNConfig(**data)
 
 
+def _checkpoint_steps(ckpt: Path) -> int:
+    return int(ckpt.stem.split("_")[1])  # dqn_<steps>_steps.zip
+
+
 def latest_checkpoint(run_dir: Path) -> Path | None:
-    ckpts = sorted((run_dir / "checkpoints").glob("dqn_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
+    ckpts = sorted((run_dir / "checkpoints").glob("dqn_*_steps.zip"), key=_checkpoint_steps)
     return ckpts[-1] if ckpts else None
 
 
-def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False):
+class SuccessInfo(gym.Wrapper):
+    """Copies the env's ``info["success"]`` to ``info["is_success"]`` at an episode's end: SB3's ``rollout/success_rate``."""
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if terminated or truncated:
+            info["is_success"] = bool(info.get("success", False))
+        return obs, reward, terminated, truncated, info
+
+
+def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir: Path | None = None, start_step: int = 0):
     def make():
         import gymnasium as gym
         from stable_baselines3.common.monitor import Monitor
@@ -182,21 +199,31 @@ def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False):
             extra["world"] = World()
         env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios,
                        detector_kwargs=cfg.detector_kwargs, **extra)
-        env = Monitor(env, info_keywords=("end_reason",))
+        env = SuccessInfo(env)
+        # one CSV per worker and run segment (episode return, length, wall time, end reason), the learning
+        # curve's source: a resumed run starts new files named by the step it resumes from, so none is overwritten
+        filename = None
+        if monitor_dir is not None:
+            monitor_dir.mkdir(parents=True, exist_ok=True)
+            filename = str(monitor_dir / f"env{rank}-from{start_step:07d}")
+        env = Monitor(env, filename=filename, info_keywords=("end_reason",))
         env.reset(seed=cfg.seed + rank)
         return env
 
     return make
 
 
-def make_vec_env(cfg: DQNConfig, offset: int = 0, own_world: bool = False):
+def make_vec_env(cfg: DQNConfig, offset: int = 0, own_world: bool = False, monitor_dir: Path | None = None,
+                 start_step: int = 0):
     """``cfg.n_envs`` envs: in this process for one, in worker processes for more.
 
     :param own_world: give each env its own SAPIEN world instead of the process's shared one.
+    :param monitor_dir: where each env writes its per-episode Monitor CSV (none: not written).
+    :param start_step: the training step the envs start at (a resumed run's checkpoint), in the CSVs' names.
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [_make_env_fn(cfg, offset + i, own_world) for i in range(cfg.n_envs)]
+    fns = [_make_env_fn(cfg, offset + i, own_world, monitor_dir, start_step) for i in range(cfg.n_envs)]
     if cfg.n_envs == 1:
         return DummyVecEnv(fns)
     return SubprocVecEnv(fns, start_method="forkserver")
@@ -213,10 +240,10 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     run.mkdir(parents=True, exist_ok=True)
     set_random_seed(cfg.seed)  # the one place randomness is seeded
     torch.set_num_threads(1)
-    env = make_vec_env(cfg)
     ckpt = latest_checkpoint(run) if resume else None
     if resume and ckpt is None:
         raise FileNotFoundError(f"--resume: no checkpoint in {run / 'checkpoints'}")
+    env = make_vec_env(cfg, monitor_dir=run / "monitor", start_step=_checkpoint_steps(ckpt) if ckpt else 0)
     if ckpt is not None:
         try:
             model = DQN.load(str(ckpt), env=env, device="cpu")
@@ -282,10 +309,105 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     elapsed = time.time() - t0
     final = run / "policy.zip"
     model.save(str(final))
-    (run / "training.json").write_text(json.dumps(
+    # a checkpoint at the very end too, so a finished run can be extended from exactly where it stopped
+    model.save(str(run / "checkpoints" / f"dqn_{model.num_timesteps}_steps.zip"))
+    model.save_replay_buffer(str(run / "checkpoints" / f"dqn_replay_buffer_{model.num_timesteps}_steps.pkl"))
+    record_path = run / "training.json"
+    segments = json.loads(record_path.read_text()).get("segments", []) if ckpt is not None and record_path.is_file() else []
+    segments.append({"steps": int(remaining), "seconds": round(elapsed, 1), "resumed_from": str(ckpt) if ckpt else None,
+                     "machine": machine()})
+    record_path.write_text(json.dumps(
         {"num_timesteps": int(model.num_timesteps), "seconds_this_run": round(elapsed, 1),
-         "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None}, indent=2))
+         "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None,
+         "wall_seconds_total": round(sum(seg["seconds"] for seg in segments), 1), "segments": segments}, indent=2))
+    try:
+        plot_learning_curve(run)
+    except ValueError:  # no episode has ended yet (a very short run): nothing to plot
+        pass
     return final
+
+
+def machine() -> dict[str, Any]:
+    """What a training ran on: enough to compare its wall time with another's."""
+    import os
+    import platform
+
+    return {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "system": platform.system(),
+            "python": platform.python_version()}
+
+
+def learning_curve(run_dir: Path | str, window: int = 50) -> dict[str, np.ndarray]:
+    """Episodes of a run in the order they ended, from its Monitor CSVs (all workers, all resumed segments).
+
+    A resumed segment starts at its checkpoint's step: the episodes a killed segment ran past that step
+    were redone, so they are left out.
+
+    :param window: episodes in the rolling mean.
+    :returns: arrays ``steps`` (training steps when the episode ended), ``r`` (return), ``l`` (length),
+        ``success`` (0/1) and the rolling means ``r_mean`` and ``success_rate``.
+    """
+    import csv
+    import re
+
+    segments: dict[int, list] = {}
+    for f in (Path(run_dir) / "monitor").glob("env*-from*.monitor.csv"):
+        start = int(re.search(r"-from(\d+)\.", f.name).group(1))
+        with f.open() as fh:
+            t_start = json.loads(fh.readline().lstrip("#"))["t_start"]  # SB3's header line: the file's start time
+            segments.setdefault(start, []).extend(
+                (t_start + float(row["t"]), float(row["r"]), int(row["l"]), row.get("end_reason") == "success")
+                for row in csv.DictReader(fh))
+    if not segments:
+        raise ValueError(f"{run_dir}: no monitor files (monitor/env*-from*.monitor.csv)")
+    starts = sorted(segments)
+    steps, r, length, success = [], [], [], []
+    for start, end in zip(starts, [*starts[1:], None]):
+        at = start
+        for _, ret, n, ok in sorted(segments[start]):
+            at += n
+            if end is not None and at > end:
+                break
+            steps.append(at), r.append(ret), length.append(n), success.append(float(ok))
+    if not r:
+        raise ValueError(f"{run_dir}: no finished episodes in its monitor files")
+    r, success = np.array(r), np.array(success)
+    kernel = np.ones(window)
+    counts = np.convolve(np.ones(len(r)), kernel)[: len(r)]  # fewer than `window` episodes at the start
+
+    def rolling(x):
+        return np.convolve(x, kernel)[: len(x)] / counts
+
+    return {"steps": np.array(steps), "r": r, "l": np.array(length), "success": success,
+            "r_mean": rolling(r), "success_rate": rolling(success)}
+
+
+def plot_learning_curve(run_dir: Path | str, out: Path | str | None = None, window: int = 50) -> Path:
+    """PNG of episode return and success rate against training steps (rolling mean over ``window`` episodes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = Path(run_dir)
+    df = learning_curve(run, window)
+    out = Path(out) if out is not None else run / "learning_curve.png"
+    fig, (ax_r, ax_s) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    ax_r.plot(df["steps"], df["r"], ".", ms=2, alpha=0.25, color="tab:blue", label="episode")
+    ax_r.plot(df["steps"], df["r_mean"], color="tab:blue", label=f"mean of {window}")
+    ax_r.set_ylabel("episode return (R_total)")
+    ax_r.legend(loc="upper left", fontsize=8)
+    ax_s.plot(df["steps"], df["success_rate"], color="tab:green")
+    ax_s.set_ylim(-0.02, 1.02)
+    ax_s.set_ylabel(f"success rate ({window} episodes)")
+    ax_s.set_xlabel("training steps")
+    for ax in (ax_r, ax_s):
+        ax.grid(alpha=0.3)
+    ax_r.set_title(f"{run.name}: {len(df['r'])} episodes, {int(df['steps'][-1]):,} steps")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
 
 
 def ship_policy(run_dir: Path, name: str, command: str) -> Path:
@@ -296,12 +418,18 @@ def ship_policy(run_dir: Path, name: str, command: str) -> Path:
 
     dest = POLICIES_DIR / name
     dest.mkdir(parents=True, exist_ok=True)
-    for f in ("policy.zip", "config.yaml", "training.json"):
-        shutil.copy2(run_dir / f, dest / f)
+    for f in ("policy.zip", "config.yaml", "training.json", "learning_curve.png"):
+        if (run_dir / f).is_file() or f != "learning_curve.png":
+            shutil.copy2(run_dir / f, dest / f)
+    # the learning curve's sources: per-episode Monitor CSVs and the TensorBoard scalars (both small)
+    for folder in ("monitor", "tb"):
+        if (run_dir / folder).is_dir():
+            shutil.rmtree(dest / folder, ignore_errors=True)
+            shutil.copytree(run_dir / folder, dest / folder)
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     record = json.loads((run_dir / "training.json").read_text())
     card = {"name": name, "command": command, "seed": cfg["seed"], "total_timesteps": cfg["total_timesteps"],
             "num_timesteps": record["num_timesteps"], "detector": cfg["detector"], "reward": cfg["reward"],
-            "scenarios": cfg["scenarios"], "training": record}
+            "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record}
     (dest / "card.json").write_text(json.dumps(card, indent=2))
     return dest

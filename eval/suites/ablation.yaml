@@ -11,6 +11,6 @@ cells:
   - {name: far, scenario: {route: far}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: move, scenario: {route: drive}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast], speed_levels: [2, 3, 4]}}
   - {name: target lost, distribution: {routes: [near, medium], hours: [8.0, 17.0], weathers: [clear, overcast]}, aim: away}
-episodes: {quick: 2, paper: 10}
-baseline_episodes: {quick: 1, paper: 10}
+episodes: {quick: 2, paper: 30}
+baseline_episodes: {quick: 1, paper: 30}
 seed: 500

@@ -9,6 +9,6 @@ cells:
   - {name: night, distribution: {routes: [near, medium], hours: [21.0, 23.5], weathers: [clear]}}
   - {name: fog, distribution: {routes: [near, medium], hours: [9.0, 16.0], weathers: [fog]}}
   - {name: snow, distribution: {routes: [medium, far], hours: [9.0, 16.0], weathers: [snow]}}
-episodes: {quick: 2, paper: 20}
-baseline_episodes: {quick: 1, paper: 20}
+episodes: {quick: 2, paper: 30}
+baseline_episodes: {quick: 1, paper: 30}
 seed: 600

@@ -8,6 +8,6 @@ cells:
   - {name: far, scenario: {route: far}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: medium, scenario: {route: medium}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: near, scenario: {route: near}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
-episodes: {quick: 3, paper: 20}
-baseline_episodes: {quick: 1, paper: 20}
+episodes: {quick: 3, paper: 30}
+baseline_episodes: {quick: 1, paper: 30}
 seed: 200

@@ -15,7 +15,7 @@ cells:
     scenario: {route: medium, along_m: 120.0, decoys: [{kind: block, route: far, along_m: 0.0}]}
     distribution: {hours: [9.0, 16.0], weathers: [clear]}
     aim: decoy
-episodes: {quick: 2, paper: 10}
-baseline_episodes: {quick: 1, paper: 10}
+episodes: {quick: 2, paper: 30}
+baseline_episodes: {quick: 1, paper: 30}
 max_steps: 120
 seed: 400

@@ -12,6 +12,6 @@ cells:
   - {name: 'speed 5', scenario: {route: drive, speed_level: 5}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: 'speed 6', scenario: {route: drive, speed_level: 6}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: 'speed 7', scenario: {route: drive, speed_level: 7}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
-episodes: {quick: 2, paper: 20}
-baseline_episodes: {quick: 1, paper: 20}
+episodes: {quick: 2, paper: 30}
+baseline_episodes: {quick: 1, paper: 30}
 seed: 300

@@ -70,3 +70,15 @@ def test_a_failing_episode_cancels_the_queue_and_keeps_finished_results(tmp_path
     ran = {p.name.split(".")[0] for p in logs.rglob("*.mcap")} if logs.exists() else set()
     assert len(ran) < 6, ran  # the queue was cancelled: at most the episodes already running finished
     assert len(got) == len(ran)  # and those were handed on, not thrown away
+
+
+def test_log_sample_logs_only_the_first_episodes_of_each_cell(tmp_path):
+    from eval.runner import plan_jobs
+    from eval.suite import expand_suite, load_suite
+
+    suites = expand_suite(load_suite("distance"))
+    jobs = plan_jobs(suites, "paper", None, None, log_dir=tmp_path, log_sample=2)
+    logged = [j for j in jobs if j.log_dir]
+    assert {j.episode for j in logged} == {0, 1}
+    assert len(logged) == 2 * len({(j.cell, j.policy, j.detector) for j in jobs})
+    assert all(j.log_dir for j in plan_jobs(suites, "quick", None, None, log_dir=tmp_path))  # default: every episode

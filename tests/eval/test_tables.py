@@ -161,3 +161,45 @@ def test_premise_figure_is_written(tmp_path):
           for light in ("day", "night") for w in ("clear", "fog")]
     paths = write_plots(rs, tmp_path)
     assert [p.name for p in paths] == ["premise.png"] and paths[0].stat().st_size > 10_000
+
+
+def test_seed_groups_and_across_seed_interval():
+    from eval.tables import seed_groups, seed_of, stat_across_seeds
+
+    assert seed_of("dqn-seed2") == ("dqn", 2) and seed_of("dqn") == ("dqn", 0) and seed_of("dqn-no-rpos") == ("dqn-no-rpos", 0)
+    assert seed_groups(["dqn", "dqn-no-rpos", "dqn-seed2", "dqn-seed1", "servo"]) == {"dqn (3 seeds)": ["dqn", "dqn-seed1", "dqn-seed2"]}
+    assert seed_groups(["dqn", "servo"]) == {}
+    s = stat_across_seeds([[1.0, 1.0, 1.0], [2.0, 2.0], [3.0]])
+    assert s.mean == pytest.approx(2.0) and s.seeds == 3 and s.n == 6 and s.std == pytest.approx(1.0)
+    assert 1.0 <= s.lo < 2.0 < s.hi <= 3.0  # seed-to-seed spread is in the interval although each seed has none
+
+
+def test_difference_interval_is_paired_by_episode():
+    from eval.tables import diff_ci
+
+    # the same scenarios: each episode 0.1 better, whatever the scenario's difficulty
+    a, b = {0: 0.9, 1: 0.5, 2: 0.7, 3: 0.3}, {0: 0.8, 1: 0.4, 2: 0.6, 3: 0.2}
+    assert diff_ci(a, b) == "+0.100 [+0.100, +0.100]* (paired, n=4/4)"
+    unpaired = diff_ci(a, {9: 0.8, 8: 0.4})
+    assert unpaired.startswith("+0.000") and "*" not in unpaired and "unpaired" in unpaired
+    assert diff_ci({}, b) == "–"
+
+
+def test_tables_pool_seeds_and_compare_with_the_baselines():
+    rs = []
+    for ep in range(4):
+        for pol, R, ok in (("dqn", 280.0 + ep, True), ("dqn-seed1", 270.0 + ep, True), ("servo", 100.0 + ep, False),
+                           ("oracle", 299.0, True)):
+            rs.append(_rec("distance", "far", pol, ep, R_total=R, success=ok))
+            rs.append(_rec("ablation", "far", pol, ep, success=ok))
+    tables = {t.key: t for t in build_tables(rs)}
+    t2 = tables["table2_distance"]
+    assert t2.header[1:6] == ["dqn: R_total", "dqn-seed1: R_total", "dqn (2 seeds): R_total", "oracle: R_total", "servo: R_total"]
+    row = t2.rows[0]
+    assert row[3].startswith("276.5 ± 7.1") and "(n=8)" in row[3]  # mean of the seed means, their std
+    versus = dict(zip(t2.header, row))
+    assert versus["R_total: dqn (2 seeds) − servo [95% CI]"].startswith("+175.0 [+175.0, +175.0]*")
+    assert versus["R_total: dqn (2 seeds) − oracle [95% CI]"].startswith("-22.5")
+    assert "Goal: dqn (2 seeds) R_total at least 285" in t2.notes[0] and "far 276.5" in t2.notes[0]
+    t4 = {r[0]: r[1:] for r in tables["table4"].rows}
+    assert t4["dqn (2 seeds) − servo [95% CI]"][0].startswith("+100 pp [+100, +100]*")

@@ -1,6 +1,7 @@
 import json
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from harness.train import DQNConfig, load_config, train
@@ -24,6 +25,28 @@ def test_smoke_training_and_resume(tmp_path):
     train(_cfg(tmp_path, 300), resume=True, progress=False)
     meta = json.loads((path.parent / "training.json").read_text())
     assert meta["num_timesteps"] == 300 and meta["resumed_from"].endswith("dqn_200_steps.zip")
+    assert [seg["steps"] for seg in meta["segments"]] == [200, 100]
+    assert meta["wall_seconds_total"] == pytest.approx(sum(seg["seconds"] for seg in meta["segments"]), abs=0.2)
+    assert meta["segments"][0]["machine"]["cpus"] >= 1
+
+
+def test_learning_curve_spans_resumed_segments(tmp_path):
+    from harness.train import learning_curve
+
+    cfg = replace(_cfg(tmp_path, 120), reward={"max_steps": 25})
+    train(cfg, progress=False)
+    train(replace(cfg, total_timesteps=240), resume=True, progress=False)
+    run = tmp_path / "run"
+    # a resumed run starts new monitor files rather than overwriting the first segment's episodes
+    assert sorted(p.name for p in (run / "monitor").iterdir()) == ["env0-from0000000.monitor.csv", "env0-from0000120.monitor.csv"]
+    df = learning_curve(run)
+    assert len(df["r"]) >= 240 // 25 - 1 and (df["l"] <= 25).all()
+    assert (np.diff(df["steps"]) > 0).all() and df["steps"][-1] <= 240
+    assert set(df["success"]) <= {0.0, 1.0} and ((df["success_rate"] >= 0) & (df["success_rate"] <= 1)).all()
+    png = run / "learning_curve.png"
+    assert png.is_file() and png.stat().st_size > 5_000
+    with pytest.raises(ValueError, match="no monitor files"):
+        learning_curve(tmp_path / "elsewhere")
     with pytest.raises(ValueError, match="n_envs=1"):
         train(replace(_cfg(tmp_path, 400), n_envs=2), resume=True, progress=False)
 
@@ -73,3 +96,23 @@ def test_evaluation_env_has_a_world_of_its_own():
     finally:
         train_env.close()
         eval_env.close()
+
+
+def test_learning_curve_drops_episodes_a_resumed_run_redid(tmp_path):
+    """A run killed at step 150 and resumed from its checkpoint at 100 redoes steps 100-150: counted once."""
+    from harness.train import learning_curve
+
+    mon = tmp_path / "monitor"
+    mon.mkdir()
+
+    def write(name, t_start, episodes):
+        rows = "".join(f"{r},{n},{t},{why}\n" for r, n, t, why in episodes)
+        (mon / name).write_text(f'#{{"t_start": {t_start}, "env_id": "PTZ-v0"}}\nr,l,t,end_reason\n{rows}')
+
+    write("env0-from0000000.monitor.csv", 1000.0, [(1.0, 50, 5.0, "truncated"), (2.0, 50, 10.0, "truncated"),
+                                                    (290.0, 50, 15.0, "success")])  # killed after step 150
+    write("env0-from0000100.monitor.csv", 2000.0, [(3.0, 50, 5.0, "truncated"), (295.0, 25, 8.0, "success")])
+    curve = learning_curve(tmp_path, window=2)
+    assert curve["steps"].tolist() == [50, 100, 150, 175]
+    assert curve["r"].tolist() == [1.0, 2.0, 3.0, 295.0]
+    assert curve["success"].tolist() == [0, 0, 0, 1] and curve["success_rate"].tolist() == [0, 0, 0, 0.5]
