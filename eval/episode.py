@@ -118,12 +118,16 @@ def run_episode(job: EpisodeJob) -> dict:
     zooms = [float(info["zoom"])]
     decoy = [decoy_vehicle_score(env.detections, info["gt_objects"])]
     rewards = []
+    actions, r_pos, r_con, clipped, detected = [], [], [], [], []
     success = False
     done = False
     while not done:
         action = policy.act(obs, info)
         obs, reward, terminated, truncated, info = env.step(action)
         rewards.append(float(reward))
+        actions.append(int(action))
+        r_pos.append(info["r_pos"]), r_con.append(info["r_con"]), detected.append(bool(info["detected"]))
+        clipped.append(info["reward_clipped"] == 0.0 and info["reward_unclipped"] > 0.0)
         confs.append(float(info["confidence"]))
         zooms.append(float(info["zoom"]))
         decoy.append(decoy_vehicle_score(env.detections, info["gt_objects"]))
@@ -140,6 +144,12 @@ def run_episode(job: EpisodeJob) -> dict:
         "end_reason": info.get("end_reason"), "R_total": float(sum(rewards)),
         "first_conf": confs[0], "final_conf": float(np.mean(tail)),
         "conf_trace": [round(c, 4) for c in confs], "zoom_trace": [round(z, 3) for z in zooms],
+        # what the policy did and what each reward term gave (why a policy wins or loses, not only whether)
+        "action_trace": "".join(str(a) for a in actions),
+        "r_pos_mean": round(float(np.mean(r_pos)), 4) if r_pos else 0.0,
+        "r_con_mean": round(float(np.mean(r_con)), 4) if r_con else 0.0,
+        "clipped_frac": round(float(np.mean(clipped)), 4) if clipped else 0.0,
+        "detected_frac": round(float(np.mean(detected)), 4) if detected else 0.0,
         "wall_s": round(time.time() - t0, 2),
         "conditions": conditions_of(spec),
     }

@@ -21,7 +21,7 @@ import yaml
 
 from .suite import BASELINES
 
-__all__ = ["Stat", "stat", "stat_across_seeds", "diff_ci", "seed_of", "seed_groups", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group", "premise_summary"]
+__all__ = ["Stat", "stat", "stat_across_seeds", "diff_ci", "seed_of", "seed_groups", "Table", "build_tables", "write_tables", "PAPER", "PREMISE_GROUPS", "premise_group", "premise_summary", "behaviour"]
 
 PAPER = yaml.safe_load((Path(__file__).resolve().parent / "paper_reference.yaml").read_text())
 GOALS = PAPER["goals"]  # the goal each table's note checks, beside the paper's numbers
@@ -518,6 +518,39 @@ def smoke(results, suite: str = "smoke", primary: str | None = None) -> Table | 
     return t
 
 
+def behaviour(results) -> Table | None:
+    """What each policy did, per suite: action shares, episodes spent on ``stay`` alone, and the reward terms.
+
+    Reads ``action_trace`` and the reward-term means each episode result carries (results written
+    before they were recorded are skipped).
+    """
+    from harness.env import ACTION_NAMES
+
+    res = [r for r in results if "action_trace" in r]
+    if not res:
+        return None
+    header = ["suite", "policy", "episodes", "success", "steps (median)"] + [f"{a} share" for a in ACTION_NAMES] + [
+        "only stay", "r_pos (mean)", "r_con (mean)", "steps clipped to 0 by r_thres", "steps with a detection"]
+    t = Table("behaviour", "Policy behaviour: what each policy did and what the reward terms gave (per step, mean over episodes)", header)
+    suites = list(dict.fromkeys(r["suite"] for r in sorted(res, key=lambda r: r["id"])))
+    for suite in suites:
+        sel_suite = [r for r in res if r["suite"] == suite]
+        for p in [p for p in _policies(sel_suite, suite) if "seeds)" not in p]:
+            eps = _by(sel_suite, policy=p)
+            counts = np.zeros(len(ACTION_NAMES))
+            for r in eps:
+                counts += np.bincount([int(c) for c in r["action_trace"]], minlength=len(ACTION_NAMES))[: len(ACTION_NAMES)]
+            shares = counts / max(counts.sum(), 1)
+            only_stay = sum(bool(r["action_trace"]) and set(r["action_trace"]) == {str(ACTION_NAMES.index("stay"))} for r in eps)
+            mean = lambda key: f"{np.mean([r[key] for r in eps]):.3f}"  # noqa: E731
+            t.rows.append([suite, p, str(len(eps)), f"{np.mean([r['success'] for r in eps]):.0%}",
+                           f"{np.median([r['steps'] for r in eps]):.0f}"] + [f"{x:.0%}" for x in shares] + [
+                f"{only_stay}/{len(eps)}", mean("r_pos_mean"), mean("r_con_mean"), f"{np.mean([r['clipped_frac'] for r in eps]):.0%}",
+                f"{np.mean([r['detected_frac'] for r in eps]):.0%}"])
+    t.notes.append("`only stay`: episodes in which the policy chose `stay` at every step (it acts like `static`).")
+    return t
+
+
 #: a suite's ``table:`` key -> the function that builds that table for one suite's results
 _BUILDERS = {
     "table1": table1,
@@ -564,6 +597,9 @@ def build_tables(results: list[dict], tables: dict[str, str] | None = None,
             t.key = f"{t.key}_{name}"
         keys.add(t.key)
         built.append(t)
+    extra = behaviour(results)
+    if extra is not None:
+        built.append(extra)
     return built
 
 

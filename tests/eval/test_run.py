@@ -21,7 +21,12 @@ def test_smoke_suite_end_to_end(tmp_path):
     res = read_results(out)
     assert sorted(r["policy"] for r in res) == ["dqn", "servo", "static"]
     assert all(r["steps"] >= 1 and 0 <= r["final_conf"] <= 1 for r in res)
+    assert all(len(r["action_trace"]) == r["steps"] and set(r["action_trace"]) <= set("0123456") for r in res)
+    static = next(r for r in res if r["policy"] == "static")
+    assert set(static["action_trace"]) == {"6"}  # stay, every step
+    assert all(0 <= r[k] <= 1 for r in res for k in ("r_pos_mean", "r_con_mean", "clipped_frac", "detected_frac"))
     assert (out / "tables" / "tables.md").is_file() and (out / "tables" / "smoke.md").is_file()
+    assert (out / "tables" / "behaviour.md").is_file()
     assert list((out / "episodes").glob("*.mcap")) and list((out / "episodes").glob("*.rrd"))
     with pytest.raises(RunError, match="--resume"):
         run_suite("smoke", out=out)

@@ -203,3 +203,15 @@ def test_tables_pool_seeds_and_compare_with_the_baselines():
     assert "Goal: dqn (2 seeds) R_total at least 285" in t2.notes[0] and "far 276.5" in t2.notes[0]
     t4 = {r[0]: r[1:] for r in tables["table4"].rows}
     assert t4["dqn (2 seeds) − servo [95% CI]"][0].startswith("+100 pp [+100, +100]*")
+
+
+def test_behaviour_table_counts_actions_and_stay_only_episodes():
+    rs = [_rec("distance", "far", "dqn", 0, action_trace="6666", r_pos_mean=0.5, r_con_mean=0.8, clipped_frac=1.0, detected_frac=1.0),
+          _rec("distance", "far", "dqn", 1, action_trace="4466", r_pos_mean=0.7, r_con_mean=0.9, clipped_frac=0.0, detected_frac=0.5),
+          _rec("distance", "far", "servo", 0)]  # an older result without the fields: left out
+    t = {t.key: t for t in build_tables(rs)}["behaviour"]
+    assert len(t.rows) == 1
+    row = dict(zip(t.header, t.rows[0]))
+    assert row["policy"] == "dqn" and row["episodes"] == "2"
+    assert row["stay share"] == "75%" and row["zoom_in share"] == "25%" and row["right share"] == "0%"
+    assert row["only stay"] == "1/2" and row["r_pos (mean)"] == "0.600" and row["steps clipped to 0 by r_thres"] == "50%"
