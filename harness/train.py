@@ -282,11 +282,11 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         )
         remaining = cfg.total_timesteps
     (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))
+    record = TrainingRecord(run, ckpt)
+    every = max(cfg.checkpoint_every // cfg.n_envs, 1)
     callbacks = [
-        CheckpointCallback(
-            save_freq=max(cfg.checkpoint_every // cfg.n_envs, 1), save_path=str(run / "checkpoints"), name_prefix="dqn",
-            save_replay_buffer=True,
-        )
+        CheckpointCallback(save_freq=every, save_path=str(run / "checkpoints"), name_prefix="dqn", save_replay_buffer=True),
+        _record_callback(record, every),
     ]
     eval_env = None
     if cfg.eval_every > 0:
@@ -298,7 +298,6 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
             EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
                          log_path=str(run / "eval"), best_model_save_path=str(run / "best"), deterministic=True)
         )
-    t0 = time.time()
     try:
         model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), progress_bar=progress,
                     reset_num_timesteps=ckpt is None, tb_log_name="dqn")
@@ -306,25 +305,60 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         if eval_env is not None:
             eval_env.close()
         env.close()
-    elapsed = time.time() - t0
     final = run / "policy.zip"
     model.save(str(final))
     # a checkpoint at the very end too, so a finished run can be extended from exactly where it stopped
     model.save(str(run / "checkpoints" / f"dqn_{model.num_timesteps}_steps.zip"))
     model.save_replay_buffer(str(run / "checkpoints" / f"dqn_replay_buffer_{model.num_timesteps}_steps.pkl"))
-    record_path = run / "training.json"
-    segments = json.loads(record_path.read_text()).get("segments", []) if ckpt is not None and record_path.is_file() else []
-    segments.append({"steps": int(remaining), "seconds": round(elapsed, 1), "resumed_from": str(ckpt) if ckpt else None,
-                     "machine": machine()})
-    record_path.write_text(json.dumps(
-        {"num_timesteps": int(model.num_timesteps), "seconds_this_run": round(elapsed, 1),
-         "steps_per_second": round(remaining / max(elapsed, 1e-9), 2), "resumed_from": str(ckpt) if ckpt else None,
-         "wall_seconds_total": round(sum(seg["seconds"] for seg in segments), 1), "segments": segments}, indent=2))
+    record.write(model.num_timesteps, finished=True)
     try:
         plot_learning_curve(run)
     except ValueError:  # no episode has ended yet (a very short run): nothing to plot
         pass
     return final
+
+
+class TrainingRecord:
+    """``training.json``: the run's steps and wall time, one segment per start or resume.
+
+    Rewritten at every checkpoint, so a segment that is killed still counts up to its last
+    checkpoint (the steps after it are redone by the resumed segment, which starts there).
+    """
+
+    def __init__(self, run: Path, ckpt: Path | None):
+        self.path = run / "training.json"
+        before = json.loads(self.path.read_text()).get("segments", []) if ckpt is not None and self.path.is_file() else []
+        self.start = _checkpoint_steps(ckpt) if ckpt is not None else 0
+        # a killed segment is kept up to the checkpoint this one resumes from
+        self.before = [{**seg, "to_step": min(seg["to_step"], self.start)} for seg in before if seg["from_step"] < self.start]
+        self.resumed_from = str(ckpt) if ckpt is not None else None
+        self.t0 = time.time()
+
+    def write(self, num_timesteps: int, finished: bool = False) -> None:
+        elapsed = time.time() - self.t0
+        seg = {"from_step": self.start, "to_step": int(num_timesteps), "seconds": round(elapsed, 1),
+               "resumed_from": self.resumed_from, "finished": finished, "machine": machine()}
+        segments = [*self.before, seg]
+        done = int(num_timesteps) - self.start
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(
+            {"num_timesteps": int(num_timesteps), "seconds_this_run": seg["seconds"],
+             "steps_per_second": round(done / max(elapsed, 1e-9), 2), "resumed_from": self.resumed_from,
+             "wall_seconds_total": round(sum(s["seconds"] for s in segments), 1), "segments": segments}, indent=2))
+        tmp.replace(self.path)
+
+
+def _record_callback(record: TrainingRecord, every: int):
+    """An SB3 callback that rewrites ``record`` every ``every`` calls (with the checkpoints)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RecordCallback(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % every == 0:
+                record.write(self.num_timesteps)
+            return True
+
+    return RecordCallback()
 
 
 def machine() -> dict[str, Any]:

@@ -25,9 +25,22 @@ def test_smoke_training_and_resume(tmp_path):
     train(_cfg(tmp_path, 300), resume=True, progress=False)
     meta = json.loads((path.parent / "training.json").read_text())
     assert meta["num_timesteps"] == 300 and meta["resumed_from"].endswith("dqn_200_steps.zip")
-    assert [seg["steps"] for seg in meta["segments"]] == [200, 100]
+    assert [(seg["from_step"], seg["to_step"]) for seg in meta["segments"]] == [(0, 200), (200, 300)]
+    assert all(seg["finished"] for seg in meta["segments"])
     assert meta["wall_seconds_total"] == pytest.approx(sum(seg["seconds"] for seg in meta["segments"]), abs=0.2)
     assert meta["segments"][0]["machine"]["cpus"] >= 1
+
+
+def test_a_killed_segment_counts_up_to_the_checkpoint_it_is_resumed_from(tmp_path):
+    train(_cfg(tmp_path, 300), progress=False)
+    ckpts = tmp_path / "run" / "checkpoints"
+    for steps in (200, 300):  # as if killed after the checkpoint at 100
+        (ckpts / f"dqn_{steps}_steps.zip").unlink()
+    train(_cfg(tmp_path, 350), resume=True, progress=False)
+    meta = json.loads((tmp_path / "run" / "training.json").read_text())
+    (first, second) = meta["segments"]
+    assert (first["from_step"], first["to_step"], second["from_step"]) == (0, 100, 100)
+    assert second["to_step"] == meta["num_timesteps"] >= 350  # SB3 finishes its last rollout of train_freq steps
 
 
 def test_learning_curve_spans_resumed_segments(tmp_path):
