@@ -34,6 +34,8 @@ class EpisodeJob:
     log_dir: Optional[str] = None
     """write MCAP and Rerun logs of the episode here (None: no logs)"""
     run_id: str = "run"
+    policy_version: str = ""
+    """the learned policy's weights fingerprint (:func:`harness.policies.policy_version`); "" for a baseline"""
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -140,7 +142,8 @@ def run_episode(job: EpisodeJob) -> dict:
     tail = confs[1:][-HOLD_STEPS:] or confs
     result = {
         "id": job.id, "suite": job.suite, "cell": job.cell, "detector": job.detector, "policy": job.policy,
-        "episode": job.episode, "seed": job.seed, "steps": len(rewards), "success": bool(success),
+        "episode": job.episode, "seed": job.seed, "policy_version": job.policy_version,
+        "steps": len(rewards), "success": bool(success),
         "end_reason": info.get("end_reason"), "R_total": float(sum(rewards)),
         "first_conf": confs[0], "final_conf": float(np.mean(tail)),
         "conf_trace": [round(c, 4) for c in confs], "zoom_trace": [round(z, 3) for z in zooms],

@@ -37,36 +37,45 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
     :param policy: replace each suite's learned policies (baselines stay).
     :param log_sample: log only the first N episodes of each cell, policy and detector (None: all).
     """
+    from harness.policies import policy_version
+
     jobs = []
+    versions: dict[str, str] = {}
     for suite in suites:
         dets = detectors or suite.detectors
         learned = [policy] if policy else suite.policies
         for ci, cell in enumerate(suite.cells):
             for pol in dict.fromkeys([*learned, *suite.baselines]):  # unique, in order
+                version = versions.setdefault(pol, policy_version(pol))
                 for ep in range(suite.n_episodes(scale, pol)):
                     spec = cell_scenario(suite, ci, ep)
                     for det in dets:
                         jobs.append(EpisodeJob(
                             id=f"{suite.name}/{cell.name}/{det}/{pol}/{ep}", suite=suite.name, cell=cell.name, detector=det,
                             policy=pol, episode=ep, seed=suite.seed * 1000 + ci * 100 + ep, scenario_json=spec.model_dump_json(),
-                            max_steps=suite.max_steps, run_id=run_id,
+                            max_steps=suite.max_steps, run_id=run_id, policy_version=version,
                             log_dir=str(log_dir) if log_dir and (log_sample is None or ep < log_sample) else None,
                         ))
     return jobs
 
 
 def read_results(run_dir: Path | str) -> list[dict]:
-    """Finished episodes; a torn last line (a killed writer) is ignored."""
+    """Finished episodes; a torn last line (a killed writer) is ignored.
+
+    An episode written twice (re-run after its policy was retrained) counts once, as its last line.
+    """
     path = Path(run_dir) / "results.jsonl"
     if not path.is_file():
         return []
-    out = []
+    out: dict[str, dict] = {}
     for line in path.read_text().splitlines():
         try:
-            out.append(json.loads(line))
+            record = json.loads(line)
         except json.JSONDecodeError:
             continue
-    return out
+        out.pop(record["id"], None)  # the last line of an id wins, in its own place in the order
+        out[record["id"]] = record
+    return list(out.values())
 
 
 def _append(path: Path, record: dict) -> None:
@@ -166,8 +175,9 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     members = expand_suite(suite)
     log_dir = run_dir / "episodes" if log_episodes else None
     jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name, log_sample=log_sample)
-    done = {r["id"] for r in read_results(run_dir)}
-    todo = [j for j in jobs if j.id not in done]
+    # done: the same episode by the same weights (a policy retrained since has its episodes run again)
+    done = {(r["id"], r.get("policy_version", "")) for r in read_results(run_dir)}
+    todo = [j for j in jobs if (j.id, j.policy_version) not in done]
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
                                                    "tables": {s.name: s.table for s in members},
                                                    "primary": {s.name: policy or s.primary_policy for s in members},

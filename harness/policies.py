@@ -25,7 +25,7 @@ from scenes.camera import PTZCommand, look_at_angles
 from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
-__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
+__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "policy_version", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
@@ -245,6 +245,23 @@ def _shipped() -> dict[str, str]:
 #: name -> shipped DQN policies (folders under harness/shipped_policies/)
 _SHIPPED = _shipped()
 POLICY_NAMES = ("static", "random", "servo", "oracle", *_SHIPPED)
+
+
+def policy_version(name: str) -> str:
+    """A learned policy's weights fingerprint (first 12 hex digits of the SHA-256 of its ``policy.zip``); ``""`` for a baseline.
+
+    Results carry it, so a resumed run re-runs the episodes of a policy retrained since.
+    """
+    import hashlib
+
+    if name in _SHIPPED:
+        path = POLICIES_DIR / _SHIPPED[name] / "policy.zip"
+    elif name.startswith("dqn:"):
+        path = Path(name[4:])
+        path = path / "policy.zip" if path.is_dir() else path
+    else:
+        return ""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
 
 
 def make_policy(name: str, seed: int = 0) -> Policy:

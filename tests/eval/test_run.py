@@ -87,3 +87,30 @@ def test_log_sample_logs_only_the_first_episodes_of_each_cell(tmp_path):
     assert {j.episode for j in logged} == {0, 1}
     assert len(logged) == 2 * len({(j.cell, j.policy, j.detector) for j in jobs})
     assert all(j.log_dir for j in plan_jobs(suites, "quick", None, None, log_dir=tmp_path))  # default: every episode
+
+
+def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
+    import shutil
+
+    from harness.policies import POLICIES_DIR, policy_version
+
+    weights = tmp_path / "policy.zip"
+    shutil.copy(POLICIES_DIR / "dqn" / "policy.zip", weights)
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        f"name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: ['dqn:{weights}']\nbaselines: [static]\n"
+        "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
+        "episodes: {quick: 2, paper: 2}\nmax_steps: 5\nseed: 3\n")
+    out = tmp_path / "run"
+    run_suite(str(suite), out=out, log_episodes=False)
+    first = {r["id"]: r for r in read_results(out)}
+    old = policy_version(f"dqn:{weights}")
+    assert {r["policy_version"] for r in first.values()} == {old, ""}
+    run_suite(str(suite), out=out, resume=True, log_episodes=False)  # nothing changed: nothing runs
+    assert len((out / "results.jsonl").read_text().splitlines()) == 4
+    shutil.copy(POLICIES_DIR / "dqn_no_rpos" / "policy.zip", weights)  # retrained
+    run_suite(str(suite), out=out, resume=True, log_episodes=False)
+    assert len((out / "results.jsonl").read_text().splitlines()) == 6  # the 2 learned episodes again, not the baseline's
+    latest = {r["id"]: r for r in read_results(out)}
+    assert latest.keys() == first.keys()
+    assert {r["policy_version"] for r in latest.values() if r["policy"] != "static"} == {policy_version(f"dqn:{weights}")} != {old}
