@@ -92,13 +92,13 @@ def evaluate(detector: Detector, samples: list[ValSample], batch: int = 8) -> di
 
 
 def confidence_by_height(matches: list, class_id: int = VEHICLE) -> list[dict]:
-    """Mean and median vehicle confidence per pixel-height bin."""
+    """Mean and median vehicle confidence per pixel-height bin (``None`` for a bin with no box: valid JSON, unlike NaN)."""
     arr = np.array([(h, c) for k, h, c in matches if k == class_id], float).reshape(-1, 2)
     rows = []
     for lo, hi in zip(HEIGHT_BINS[:-1], HEIGHT_BINS[1:]):
         sel = arr[(arr[:, 0] >= lo) & (arr[:, 0] < hi), 1]
-        rows.append({"lo": lo, "hi": hi, "n": int(len(sel)), "mean": float(sel.mean()) if len(sel) else float("nan"),
-                     "median": float(np.median(sel)) if len(sel) else float("nan")})
+        rows.append({"lo": lo, "hi": hi, "n": int(len(sel)), "mean": float(sel.mean()) if len(sel) else None,
+                     "median": float(np.median(sel)) if len(sel) else None})
     return rows
 
 

@@ -24,12 +24,16 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     plan_data = json.loads(plan.read_text()) if plan.is_file() else {}
     write_tables(results, out, plan_data.get("tables"), plan_data.get("primary"))
     figures = write_plots(results, out)
-    for name in ("run.json", "timing.json", "manifest.json"):
+    # the per-episode results and the plan travel with the tables, so `harness tables OUT` rebuilds them anywhere
+    for name in ("run.json", "timing.json", "manifest.json", "results.jsonl", "plan.json"):
         if (run_dir / name).is_file() and run_dir.resolve() != out.resolve():
             shutil.copy2(run_dir / name, out / name)
     meta = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").is_file() else {}
     lines = [f"# Results of `{meta.get('suite', '?')}` at scale `{meta.get('scale', '?')}`", "",
-             f"{len(results)} episodes from `{run_dir}`. Regenerate with `harness tables {run_dir} --out {out}`.", ""]
+             f"{len(results)} episodes from `{run_dir}` (`results.jsonl` here). "
+             f"Regenerate with `harness tables {out} --out {out}`.", ""]
+    if (out / "ANALYSIS.md").is_file():  # written by people, kept when the tables are regenerated
+        lines += ["What these tables say, and what was tried: [ANALYSIS.md](ANALYSIS.md).", ""]
     lines += [(out / "tables.md").read_text(), ""]
     lines += [f"![{p.stem}]({p.name})" for p in figures]
     (out / "README.md").write_text("\n".join(lines) + "\n")
