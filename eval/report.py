@@ -32,6 +32,9 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     lines = [f"# Results of `{meta.get('suite', '?')}` at scale `{meta.get('scale', '?')}`", "",
              f"{len(results)} episodes from `{run_dir}` (`results.jsonl` here). "
              f"Regenerate with `harness tables {out} --out {out}`.", ""]
+    if meta.get("scale") == "quick":
+        lines += ["Quick scale: a few episodes per cell (n in every cell), so most intervals are wide and few "
+                  "differences are significant; `--scale paper` runs 30 per cell.", ""]
     if (out / "ANALYSIS.md").is_file():  # written by people, kept when the tables are regenerated
         lines += ["What these tables say, and what was tried: [ANALYSIS.md](ANALYSIS.md).", ""]
     lines += [(out / "tables.md").read_text(), ""]

@@ -271,6 +271,24 @@ def train(
         Console().print(f"shipped to {dest}")
 
 
+@app.command("learning-curve")
+def learning_curve_cmd(
+    run_dir: Path = typer.Argument(..., help="a training run folder (runs/train/NAME) or a shipped policy's folder"),
+    out: Optional[Path] = typer.Option(None, help="PNG to write (default RUN_DIR/learning_curve.png)"),
+    window: int = typer.Option(50, min=1, help="episodes in the rolling mean"),
+) -> None:
+    """Plot episode return and success rate against training steps, also while a training runs."""
+    from harness.train import learning_curve, plot_learning_curve
+
+    try:
+        curve = learning_curve(run_dir, window)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    path = plot_learning_curve(run_dir, out, window)
+    Console().print(f"{len(curve['r'])} episodes, {int(curve['steps'][-1]):,} steps; success rate over the last {window}: "
+                    f"{curve['success_rate'][-1]:.0%}, mean return {curve['r_mean'][-1]:.1f}; wrote {path}")
+
+
 @app.command()
 def bench(
     what: str = typer.Argument("env", help="env, train or all"),

@@ -80,3 +80,10 @@ def test_unreadable_detector_weights_and_training_checkpoint(capsys, tmp_path):
     (run / "checkpoints").mkdir(parents=True)
     (run / "checkpoints" / "dqn_100_steps.zip").write_bytes(b"not a zip")
     _fails_with(capsys, ["train", "--resume", f"out={run}", "total_timesteps=200"], "could not load checkpoint")
+
+
+def test_learning_curve_of_a_folder_without_episodes(capsys, tmp_path):
+    _fails_with(capsys, ["learning-curve", str(tmp_path)], "no monitor files")
+    (tmp_path / "monitor").mkdir()
+    (tmp_path / "monitor" / "env0-from0000000.monitor.csv").write_text('#{"t_start": 1.0}\nr,l,t,end_reason\n')
+    _fails_with(capsys, ["learning-curve", str(tmp_path)], "no finished episodes")
