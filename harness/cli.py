@@ -289,6 +289,24 @@ def learning_curve_cmd(
                     f"{curve['success_rate'][-1]:.0%}, mean return {curve['r_mean'][-1]:.1f}; wrote {path}")
 
 
+@app.command("policy-map")
+def policy_map_cmd(
+    policy: str = typer.Argument("dqn", help="a shipped learned policy (dqn, dqn-no-rpos, ...) or dqn:PATH"),
+    out: Optional[Path] = typer.Option(None, help="PNG to write (default runs/policy-maps/POLICY.png)"),
+) -> None:
+    """Draw a learned policy's greedy action over the state [s_x, s_y, s_a]: where it centres, zooms and stays."""
+    from harness.inspect_policy import plot_action_map
+    from harness.policies import DQNPolicy, make_policy
+
+    pol = make_policy(policy)
+    if not isinstance(pol, DQNPolicy):
+        raise UserError(f"{policy!r} is a baseline: a policy map needs a learned policy (dqn, dqn-no-rpos, ... or dqn:PATH)")
+    out = out or Path("runs/policy-maps") / f"{policy.replace(':', '_').replace('/', '_')}.png"
+    info = plot_action_map(pol.model, out, title=policy)
+    for k, v in info.items():
+        Console().print(f"{k}: {v}")
+
+
 @app.command()
 def bench(
     what: str = typer.Argument("env", help="env, train or all"),

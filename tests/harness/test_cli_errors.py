@@ -87,3 +87,8 @@ def test_learning_curve_of_a_folder_without_episodes(capsys, tmp_path):
     (tmp_path / "monitor").mkdir()
     (tmp_path / "monitor" / "env0-from0000000.monitor.csv").write_text('#{"t_start": 1.0}\nr,l,t,end_reason\n')
     _fails_with(capsys, ["learning-curve", str(tmp_path)], "no finished episodes")
+
+
+def test_policy_map_needs_a_learned_policy(capsys, tmp_path):
+    _fails_with(capsys, ["policy-map", "servo", "--out", str(tmp_path / "m.png")], "baseline", "learned policy")
+    _fails_with(capsys, ["policy-map", "dqm"], "unknown policy", "did you mean")
