@@ -47,7 +47,7 @@ def plot_action_map(model, out: Path | str, title: str = "", G: float = 1 / 0.03
     Xs, Ys = np.meshgrid(sx, sx)
     act_xy, _ = greedy_actions(model, np.stack([Xs.ravel(), Ys.ravel(), np.ones(Xs.size)], 1))
     empty, gap = greedy_actions(model, np.zeros((1, 3)))
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2), dpi=110)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.2), dpi=110, layout="constrained")
     ax1.pcolormesh(X, A, act_xa.reshape(X.shape), cmap=cmap, vmin=-0.5, vmax=6.5, shading="auto")
     ax1.set_yscale("log")
     ax1.axhline(1.0, color="k", lw=0.8, ls=":")
