@@ -14,18 +14,23 @@ import numpy as np
 
 from .env import ACTION_NAMES
 
-__all__ = ["greedy_actions", "plot_action_map"]
+__all__ = ["q_values", "greedy_actions", "plot_action_map"]
 
 
-def greedy_actions(model, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Greedy action and Q-value gap (best minus second best) for each row of ``states``.
+def q_values(model, states: np.ndarray) -> np.ndarray:
+    """The Q-network's values, one row of 7 per row of ``states``.
 
     :param model: an SB3 DQN.
     """
     import torch
 
     with torch.no_grad():
-        q = model.q_net(torch.as_tensor(np.asarray(states, np.float32))).cpu().numpy()
+        return model.q_net(torch.as_tensor(np.asarray(states, np.float32))).cpu().numpy()
+
+
+def greedy_actions(model, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy action and Q-value gap (best minus second best) for each row of ``states``."""
+    q = q_values(model, states)
     top2 = np.sort(q, axis=1)[:, -2:]
     return q.argmax(axis=1), top2[:, 1] - top2[:, 0]
 
@@ -43,7 +48,9 @@ def plot_action_map(model, out: Path | str, title: str = "", G: float = 1 / 0.03
     sx = np.linspace(-1, 1, n)
     sa = np.geomspace(0.02, min(G, 30.0), n)  # s_a = 1 at the expected area a_e; log scale covers tiny to frame-filling
     X, A = np.meshgrid(sx, sa)
-    act_xa, _ = greedy_actions(model, np.stack([X.ravel(), np.zeros(X.size), A.ravel()], 1))
+    states_xa = np.stack([X.ravel(), np.zeros(X.size), A.ravel()], 1)
+    act_xa, gap_xa = greedy_actions(model, states_xa)
+    q_xa = q_values(model, states_xa).max(axis=1)
     Xs, Ys = np.meshgrid(sx, sx)
     act_xy, _ = greedy_actions(model, np.stack([Xs.ravel(), Ys.ravel(), np.ones(Xs.size)], 1))
     empty, gap = greedy_actions(model, np.zeros((1, 3)))
@@ -72,5 +79,9 @@ def plot_action_map(model, out: Path | str, title: str = "", G: float = 1 / 0.03
         counts = np.bincount(actions, minlength=len(ACTION_NAMES))
         return {name: round(float(c) / len(actions), 3) for name, c in zip(ACTION_NAMES, counts)}
 
+    # an action gap small against the values themselves means noise decides the greedy action
     return {"s_x by s_a (s_y = 0)": shares(act_xa), "s_x by s_y (s_a = 1)": shares(act_xy),
-            "nothing detected": ACTION_NAMES[int(empty[0])], "png": str(out)}
+            "nothing detected": ACTION_NAMES[int(empty[0])],
+            "max Q, median over s_x by s_a": round(float(np.median(q_xa)), 2),
+            "action gap (best - second), median over s_x by s_a": round(float(np.median(gap_xa)), 3),
+            "png": str(out)}
