@@ -465,5 +465,11 @@ def ship_policy(run_dir: Path, name: str, command: str) -> Path:
     card = {"name": name, "command": command, "seed": cfg["seed"], "total_timesteps": cfg["total_timesteps"],
             "num_timesteps": record["num_timesteps"], "detector": cfg["detector"], "reward": cfg["reward"],
             "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record}
+    from stable_baselines3 import DQN
+
+    from .inspect_policy import plot_action_map
+
+    action_map = plot_action_map(DQN.load(str(dest / "policy.zip"), device="cpu"), dest / "policy_map.png", title=name)
+    card["policy_map"] = {k: v for k, v in action_map.items() if k != "png"}
     (dest / "card.json").write_text(json.dumps(card, indent=2))
     return dest

@@ -129,3 +129,19 @@ def test_learning_curve_drops_episodes_a_resumed_run_redid(tmp_path):
     assert curve["steps"].tolist() == [50, 100, 150, 175]
     assert curve["r"].tolist() == [1.0, 2.0, 3.0, 295.0]
     assert curve["success"].tolist() == [0, 0, 0, 1] and curve["success_rate"].tolist() == [0, 0, 0, 0.5]
+
+
+def test_ship_policy_copies_the_policy_its_curve_and_card(tmp_path, monkeypatch):
+    import harness.policies as policies
+    from harness.train import ship_policy
+
+    monkeypatch.setattr(policies, "POLICIES_DIR", tmp_path / "shipped")
+    cfg = replace(_cfg(tmp_path, 120), reward={"max_steps": 25})
+    train(cfg, progress=False)
+    dest = ship_policy(tmp_path / "run", "mini", command="harness train mini")
+    assert {p.name for p in dest.iterdir()} >= {"policy.zip", "config.yaml", "training.json", "card.json", "learning_curve.png",
+                                                "policy_map.png", "monitor", "tb"}
+    card = json.loads((dest / "card.json").read_text())
+    assert card["command"] == "harness train mini" and card["num_timesteps"] == 120 and card["n_envs"] == 1
+    assert card["training"]["segments"][0]["machine"]["cpus"] >= 1
+    assert card["policy_map"]["nothing detected"] in ("right", "left", "up", "down", "zoom_in", "zoom_out", "stay")
