@@ -328,6 +328,8 @@ class TrainingRecord:
     def __init__(self, run: Path, ckpt: Path | None):
         self.path = run / "training.json"
         before = json.loads(self.path.read_text()).get("segments", []) if ckpt is not None and self.path.is_file() else []
+        # records written before segments had step ranges: one segment from step 0
+        before = [{**seg, "from_step": seg.get("from_step", 0), "to_step": seg.get("to_step", seg.get("steps", 0))} for seg in before]
         self.start = _checkpoint_steps(ckpt) if ckpt is not None else 0
         # a killed segment is kept up to the checkpoint this one resumes from
         self.before = [{**seg, "to_step": min(seg["to_step"], self.start)} for seg in before if seg["from_step"] < self.start]
