@@ -187,7 +187,6 @@ class SuccessInfo(gym.Wrapper):
 
 def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir: Path | None = None, start_step: int = 0):
     def make():
-        import gymnasium as gym
         from stable_baselines3.common.monitor import Monitor
 
         import harness  # noqa: F401 - registers the envs in the worker
