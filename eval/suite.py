@@ -13,6 +13,7 @@ Group suites (``paper``) only list ``includes``.
 from __future__ import annotations
 
 import difflib
+import fnmatch
 import math
 from pathlib import Path
 from typing import Literal, Optional
@@ -84,6 +85,9 @@ class SuiteSpec(_Strict):
     cells: list[CellSpec] = Field(default_factory=list)
     episodes: dict[Scale, int] = Field(default_factory=lambda: {"quick": 3, "paper": 10})
     baseline_episodes: Optional[dict[Scale, int]] = Field(None, description="episodes per cell for baselines (default: as episodes)")
+    policy_episodes: dict[str, dict[Scale, int]] = Field(
+        default_factory=dict, description="episodes per cell for the policies a name or pattern matches, e.g. "
+        "{'dqn-seed*': {quick: 0, paper: 30}}: further seeds only at paper scale")
     seed: int = Field(0, ge=0)
     max_steps: int = Field(256, ge=1, le=10_000)
     includes: list[str] = Field(default_factory=list)
@@ -106,6 +110,15 @@ class SuiteSpec(_Strict):
     def _known_policies(cls, v: list[str]) -> list[str]:
         from harness.policies import POLICY_NAMES
 
+        # a pattern ("dqn-seed*") stands for the shipped policies it matches, none or several: the
+        # suites name seeds and optional policies once and run whichever are shipped
+        expanded = []
+        for name in v:
+            if "*" in name and not name.startswith("dqn:"):
+                expanded += [p for p in POLICY_NAMES if fnmatch.fnmatchcase(p, name) and p not in BASELINES]
+            else:
+                expanded.append(name)
+        v = list(dict.fromkeys(expanded))
         for name in v:
             if name not in POLICY_NAMES and not name.startswith("dqn:"):
                 close = difflib.get_close_matches(name, POLICY_NAMES, n=1)
@@ -120,6 +133,9 @@ class SuiteSpec(_Strict):
                 raise ValueError("includes: a group suite must include other suites")
         elif not self.cells:
             raise ValueError("cells: a suite needs at least one cell")
+        for pattern, counts in self.policy_episodes.items():
+            if set(counts) != {"quick", "paper"}:
+                raise ValueError(f"policy_episodes.{pattern}: give episodes for both quick and paper, got {counts}")
         from scenes.spec import ScenarioSpec
 
         for cell in self.cells:  # fixed fields must be valid scenario fields
@@ -132,6 +148,9 @@ class SuiteSpec(_Strict):
         return self
 
     def n_episodes(self, scale: Scale, policy: str) -> int:
+        for pattern, counts in self.policy_episodes.items():
+            if fnmatch.fnmatchcase(policy, pattern):
+                return counts[scale]
         if policy in BASELINES and self.baseline_episodes is not None:
             return self.baseline_episodes[scale]
         return self.episodes[scale]

@@ -4,7 +4,7 @@ name: ablation
 description: Full COMPRF vs without r_thres / r_pos / r_con; success rate (Table 4)
 table: table4
 detectors: [yolov8n-onnx]
-policies: [dqn, dqn-no-rthres, dqn-no-rpos, dqn-no-rcon]
+policies: [dqn, 'dqn-seed*', dqn-no-rthres, dqn-no-rpos, dqn-no-rcon]
 cells:
   - {name: near, scenario: {route: near}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: medium, scenario: {route: medium}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
@@ -13,4 +13,5 @@ cells:
   - {name: target lost, distribution: {routes: [near, medium], hours: [8.0, 17.0], weathers: [clear, overcast]}, aim: away}
 episodes: {quick: 2, paper: 30}
 baseline_episodes: {quick: 1, paper: 30}
+policy_episodes: {'dqn-seed*': {quick: 0, paper: 30}}  # further seeds: paper scale only
 seed: 500

@@ -4,7 +4,7 @@ name: confidence
 description: Random target positions; each detector alone vs detector + policy (Table 1, Figure 5)
 table: table1
 detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
-policies: [dqn]
+policies: [dqn, 'dqn-seed*']
 cells:
   - name: random
     distribution:
@@ -14,4 +14,5 @@ cells:
       aim_offset_frac: 0.5
 episodes: {quick: 4, paper: 150}
 baseline_episodes: {quick: 2, paper: 150}
+policy_episodes: {'dqn-seed*': {quick: 0, paper: 150}}  # further seeds: paper scale only
 seed: 100

@@ -5,7 +5,7 @@ name: false-target
 description: Two kinds of decoy at the far end; judged false or not, and when (Table 3, Figure 8)
 table: table3
 detectors: [yolov8n-onnx]
-policies: [dqn]
+policies: [dqn, 'dqn-seed*']
 cells:
   - name: cutout
     scenario: {route: medium, along_m: 120.0, decoys: [{kind: cutout, route: far, along_m: 0.0}]}
@@ -17,5 +17,6 @@ cells:
     aim: decoy
 episodes: {quick: 2, paper: 30}
 baseline_episodes: {quick: 1, paper: 30}
+policy_episodes: {'dqn-seed*': {quick: 0, paper: 30}}  # further seeds: paper scale only
 max_steps: 120
 seed: 400

@@ -3,7 +3,7 @@ name: speed
 description: Moving target at speed levels 1-7; R_total (Table 2, sports scene)
 table: table2-speed
 detectors: [yolov8n-onnx]
-policies: [dqn]
+policies: [dqn, 'dqn-seed*']
 cells:
   - {name: 'speed 1', scenario: {route: drive, speed_level: 1}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
   - {name: 'speed 2', scenario: {route: drive, speed_level: 2}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
@@ -14,4 +14,5 @@ cells:
   - {name: 'speed 7', scenario: {route: drive, speed_level: 7}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
 episodes: {quick: 2, paper: 30}
 baseline_episodes: {quick: 1, paper: 30}
+policy_episodes: {'dqn-seed*': {quick: 0, paper: 30}}  # further seeds: paper scale only
 seed: 300

@@ -24,6 +24,7 @@ def test_every_shipped_suite_loads():
         ("name: x\ntable: smoke\ncells: [{name: a, cycle: {weather: [fog]}}]\n", "cycle.weather: unknown key (did you mean 'cycle.weathers'?)"),
         ("name: x\ntable: smoke\ncells: [{name: a, cycle: {weathers: []}}]\n", "cycle.weathers: needs at least one value"),
         ("- not a mapping\n", "mapping"),
+        ("name: x\ntable: smoke\ncells: [{name: a}]\npolicy_episodes: {'dqn*': {paper: 3}}\n", "policy_episodes.dqn*: give episodes for both"),
     ],
 )
 def test_bad_suite_files_name_the_key(tmp_path, text, key):
@@ -69,3 +70,17 @@ def test_oracle_is_a_baseline_of_every_suite_that_does_not_name_its_own():
     assert "oracle" in BASELINES
     for name in ("distance", "speed", "false-target", "ablation", "confidence", "cross-domain"):
         assert "oracle" in load_suite(name).baselines, name
+
+
+def test_policy_patterns_expand_to_the_shipped_policies_and_may_match_none(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\ntable: table4\npolicies: [dqn, 'dqn-no-*', 'dqn-seed*']\n"
+                 "cells: [{name: near, scenario: {route: near}}]\n"
+                 "episodes: {quick: 2, paper: 30}\npolicy_episodes: {'dqn-no-r*': {quick: 0, paper: 5}}\n")
+    s = load_suite(str(p))
+    assert s.policies == ["dqn", "dqn-no-rcon", "dqn-no-rpos", "dqn-no-rthres"]  # no seed shipped: the pattern adds none
+    assert [s.n_episodes(scale, "dqn-no-rpos") for scale in ("quick", "paper")] == [0, 5]
+    assert [s.n_episodes(scale, "dqn") for scale in ("quick", "paper")] == [2, 30]
+    from eval.runner import plan_jobs
+
+    assert {j.policy for j in plan_jobs([s], "quick")} == {"dqn", *s.baselines}  # 0 episodes: not planned at all
