@@ -21,7 +21,8 @@ from scenes.spec import CameraSpec, ScenarioSpec, random_scenario
 
 from .reward import RewardConfig, comprf, completion_bonus
 
-__all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "shared_world", "state_from_detections", "ACTION_NAMES"]
+__all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "extended_observation", "EXTENDED_OBS_DIM", "shared_world",
+           "state_from_detections", "ACTION_NAMES"]
 
 ACTION_NAMES = tuple(c.name.lower() for c in PTZCommand)
 
@@ -241,6 +242,7 @@ class PTZEnv(gym.Env):
             "pan": ptz.pan_deg,
             "tilt": ptz.tilt_deg,
             "zoom": ptz.zoom,
+            "zoom_frac": self._zoom_frac(),
             "time_s": frame.time_s,
             "gt_box": None if target is None else np.asarray(target.box, np.float32),
             "gt_visible": 0.0 if target is None else target.visible_fraction,
@@ -253,14 +255,39 @@ class PTZEnv(gym.Env):
         }
         return state, info
 
+    def _zoom_frac(self) -> float:
+        """Zoom as a fraction of the episode's camera's range: 0 at the widest, 1 at the longest."""
+        cam, zoom = self.world.ptz.spec, self.world.ptz.state.zoom
+        return (zoom - cam.zoom_min) / (cam.zoom_max - cam.zoom_min)
+
     def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
         return np.clip(state, self._state_low, self._state_high).astype(np.float32)
+
+
+#: length of ``PTZExtended-v0``'s observation: the 3-d state, detected flag, zoom, last action one-hot
+EXTENDED_OBS_DIM = 3 + 2 + len(PTZCommand)
+
+
+def extended_observation(obs: np.ndarray, zoom_frac: float, last_action: Optional[int]) -> np.ndarray:
+    """``PTZExtended-v0``'s observation from ``PTZ-v0``'s: ``[s_x, s_y, s_a, detected, zoom, one-hot last action]``.
+
+    :param obs: the 3-d ``PTZ-v0`` observation (``s_a = 0`` exactly when nothing is detected).
+    :param zoom_frac: zoom as a fraction of its range, 0 at the widest (``info["zoom_frac"]``).
+    :param last_action: the action that led here; ``None`` right after ``reset`` (all zeros).
+    """
+    onehot = np.zeros(len(PTZCommand), np.float32)
+    if last_action is not None:
+        onehot[int(last_action)] = 1.0
+    detected = float(obs[2] > 0)
+    return np.concatenate([np.asarray(obs, np.float32), [detected, zoom_frac], onehot]).astype(np.float32)
 
 
 class PTZExtendedEnv(PTZEnv):
     """``PTZ-v0`` plus opt-in features: detected flag, zoom (0-1 over its range) and the last action one-hot.
 
-    Registered as ``PTZExtended-v0``; never mixed into ``PTZ-v0``'s observation.
+    Registered as ``PTZExtended-v0``; never mixed into ``PTZ-v0``'s observation. A policy trained
+    on it still runs in every suite: :class:`harness.policies.DQNPolicy` builds the same features
+    from ``PTZ-v0``'s observation and info with :func:`extended_observation`.
     """
 
     def __init__(self, *args, **kwargs):
@@ -274,11 +301,4 @@ class PTZExtendedEnv(PTZEnv):
         )
 
     def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
-        base = super()._obs(state, action)
-        cam = self.camera
-        zoom = (self.world.ptz.state.zoom - cam.zoom_min) / (cam.zoom_max - cam.zoom_min)
-        onehot = np.zeros(len(PTZCommand), np.float32)
-        if action is not None:
-            onehot[action] = 1.0
-        detected = float(state[2] > 0)
-        return np.concatenate([base, [detected, zoom], onehot]).astype(np.float32)
+        return extended_observation(super()._obs(state, action), self._zoom_frac(), action)

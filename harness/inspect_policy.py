@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .env import ACTION_NAMES
+from .env import ACTION_NAMES, EXTENDED_OBS_DIM, extended_observation
 
 __all__ = ["q_values", "greedy_actions", "plot_action_map"]
 
@@ -21,11 +21,16 @@ def q_values(model, states: np.ndarray) -> np.ndarray:
     """The Q-network's values, one row of 7 per row of ``states``.
 
     :param model: an SB3 DQN.
+    :param states: rows of ``[s_x, s_y, s_a]``; for a policy trained on ``PTZExtended-v0`` they
+        are extended as on the first step of an episode (widest zoom, no last action).
     """
     import torch
 
+    states = np.asarray(states, np.float32)
+    if model.observation_space.shape[0] == EXTENDED_OBS_DIM and states.shape[1] == 3:
+        states = np.stack([extended_observation(s, 0.0, None) for s in states])
     with torch.no_grad():
-        return model.q_net(torch.as_tensor(np.asarray(states, np.float32))).cpu().numpy()
+        return model.q_net(torch.as_tensor(states)).cpu().numpy()
 
 
 def greedy_actions(model, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -206,7 +206,13 @@ class OraclePolicy(ServoPolicy):
 
 
 class DQNPolicy:
-    """A trained SB3 DQN, acting greedily."""
+    """A trained SB3 DQN, acting greedily.
+
+    A policy trained on ``PTZExtended-v0`` (its observation space is
+    :data:`harness.env.EXTENDED_OBS_DIM` long) is given the same extended features, built
+    from ``PTZ-v0``'s observation, ``info["zoom_frac"]`` and the action it took last, so
+    every suite runs it on the same ``PTZ-v0`` episodes as the rest.
+    """
 
     def __init__(self, path: Path | str, name: str = "dqn"):
         from stable_baselines3 import DQN
@@ -222,12 +228,22 @@ class DQNPolicy:
             raise PolicyError(f"could not load policy {p}: {e}") from e
         self.name = name
         self.path = p
+        from .env import EXTENDED_OBS_DIM
+
+        self.extended = self.model.observation_space.shape == (EXTENDED_OBS_DIM,)
+        self._last_action: int | None = None
 
     def reset(self, seed: int | None = None) -> None:
-        pass
+        self._last_action = None
 
     def act(self, obs, info) -> int:
-        action, _ = self.model.predict(np.asarray(obs, np.float32), deterministic=True)
+        obs = np.asarray(obs, np.float32)
+        if self.extended and obs.shape != (self.model.observation_space.shape[0],):
+            from .env import extended_observation
+
+            obs = extended_observation(obs, info["zoom_frac"], self._last_action)
+        action, _ = self.model.predict(obs, deterministic=True)
+        self._last_action = int(action)
         return int(action)
 
 

@@ -174,3 +174,38 @@ def test_oracle_keeps_a_driving_target_in_view():
         in_view.append(info["gt_box"] is not None)
     assert all(in_view[10:])  # once found, never lost while it drives
     assert info["zoom"] > 1.0  # and it zoomed in on it
+
+
+def test_a_policy_trained_on_the_extended_env_runs_on_ptz_v0(tmp_path):
+    """DQNPolicy rebuilds PTZExtended-v0's features from PTZ-v0's observation and info, step for step."""
+    from stable_baselines3 import DQN
+
+    from harness.env import PTZEnv, PTZExtendedEnv, extended_observation
+    from harness.inspect_policy import q_values
+    from harness.policies import DQNPolicy
+    from scenes.spec import ScenarioSpec
+
+    spec = ScenarioSpec(route="near", hour=12.0, aim_offset_frac=0.5)
+    ext, base = PTZExtendedEnv(detector=_ConstantDetector(0.8)), PTZEnv(detector=_ConstantDetector(0.8))
+    obs_e, _ = ext.reset(seed=0, options={"scenario": spec})
+    obs_b, info = base.reset(seed=0, options={"scenario": spec})
+    last = None
+    for a in [4, 4, 0, 6, 5]:  # zoom in twice, pan, stay, zoom out: zoom and last action both change
+        np.testing.assert_allclose(extended_observation(obs_b, info["zoom_frac"], last), obs_e, atol=1e-6)
+        obs_e = ext.step(a)[0]
+        obs_b, _, _, _, info = base.step(a)
+        last = a
+    assert 0.0 < info["zoom_frac"] < 1.0
+
+    DQN("MlpPolicy", ext, learning_starts=0, seed=0).save(tmp_path / "ext.zip")
+    policy = DQNPolicy(tmp_path / "ext.zip")
+    assert policy.extended
+    policy.reset()
+    obs_b, info = base.reset(seed=0, options={"scenario": spec})
+    obs_e, _ = ext.reset(seed=0, options={"scenario": spec})
+    for _ in range(3):
+        a = policy.act(obs_b, info)
+        assert a == int(policy.model.predict(obs_e, deterministic=True)[0])
+        obs_b, _, _, _, info = base.step(a)
+        obs_e = ext.step(a)[0]
+    assert q_values(policy.model, np.array([[0.0, 0.0, 1.0]])).shape == (1, 7)  # policy maps take the 3-d state
