@@ -76,7 +76,7 @@ class CellSpec(_Strict):
 class SuiteSpec(_Strict):
     name: str
     description: str = ""
-    table: Literal["table1", "table2-distance", "table2-speed", "table3", "table4", "cross-domain", "premise", "smoke", "group"]
+    table: Literal["table1", "table2-distance", "table2-speed", "table3", "table4", "cross-domain", "premise", "smoke", "attempts", "group"]
     detectors: list[str] = Field(default_factory=lambda: ["yolov8n-onnx"])
     policies: list[str] = Field(default_factory=lambda: ["dqn"])
     primary_policy: Optional[str] = Field(None, description="the policy the table's goal is checked on (default: dqn; "

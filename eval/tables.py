@@ -410,6 +410,43 @@ PREMISE_GROUPS = (
 )
 
 
+def attempts(results, suite: str = "attempts", primary: str | None = None) -> Table | None:
+    """The primary policy against its variants (results/ANALYSIS.md's attempts): R_total and success per scene.
+
+    One row per scene and one for every scene pooled; a column per policy ("R_total (success)"),
+    then each variant and baseline minus the primary policy, paired by episode (they share
+    scenarios), so an attempt's effect comes with its significance.
+    """
+    res = [r for r in results if r["suite"] == suite]
+    if not res:
+        return None
+    pols = _policies(res, suite)
+    main = _primary(pols, primary)
+    others = [p for p in pols if p != main]
+    header = (["scene"] + [f"{p}: R_total (success)" for p in pols]
+              + [f"R_total: {p} − {main} [95% CI]" for p in others if main])
+    t = Table("attempts", f"Attempts: {main or 'the learned policy'} against its variants, R_total (success rate)", header)
+    total = lambda r: r["R_total"]  # noqa: E731
+    for cell in [*_cells(res, suite), None]:
+        kw = {"cell": cell} if cell is not None else {}
+        row = ["all scenes" if cell is None else cell]
+        for p in pols:
+            s, ok = _pstat(res, p, pols, total, **kw), _pstat(res, p, pols, lambda r: float(r["success"]), **kw)
+            row.append(f"{s.fmt(1)} ({ok.mean * 100:.0f}%)" if s.n else "–")
+        if main:
+            if cell is None:  # pool over scenes: an episode is (scene, detector, index)
+                per = {p: {(r["cell"], r.get("detector"), r["episode"]): total(r) for m in _members(p, pols) for r in _by(res, policy=m)}
+                       for p in pols}
+                row += [diff_ci(per[p], per[main], digits=1) for p in others]
+            else:
+                row += [diff_ci(_per_episode(res, p, pols, total, **kw), _per_episode(res, main, pols, total, **kw), digits=1)
+                        for p in others]
+        t.rows.append(row)
+    t.notes.append("R_total under PTZ-v0's reward (r_thres 0.6) for every policy, whatever it was trained with. "
+                   + _SIGNIFICANCE_NOTE.replace("first policy minus the baseline", "the named policy minus " + (main or "the primary")))
+    return t
+
+
 def premise_group(conditions: dict) -> str | None:
     """The :data:`PREMISE_GROUPS` label of an episode's conditions."""
     for label, lighting, weathers in PREMISE_GROUPS:
@@ -563,11 +600,12 @@ _BUILDERS = {
     "cross-domain": cross_domain,
     "premise": premise,
     "smoke": smoke,
+    "attempts": attempts,
 }
 #: the table of each shipped suite, for results written without the run's plan
 _DEFAULT_TABLES = {"confidence": "table1", "distance": "table2-distance", "speed": "table2-speed",
                    "false-target": "table3", "ablation": "table4", "cross-domain": "cross-domain",
-                  "premise": "premise", "smoke": "smoke"}
+                  "premise": "premise", "smoke": "smoke", "attempts": "attempts"}
 
 
 def build_tables(results: list[dict], tables: dict[str, str] | None = None,

@@ -215,3 +215,20 @@ def test_behaviour_table_counts_actions_and_stay_only_episodes():
     assert row["policy"] == "dqn" and row["episodes"] == "2"
     assert row["stay share"] == "75%" and row["zoom_in share"] == "25%" and row["right share"] == "0%"
     assert row["only stay"] == "1/2" and row["r_pos (mean)"] == "0.600" and row["steps clipped to 0 by r_thres"] == "50%"
+
+
+def test_attempts_table_compares_each_variant_with_the_primary_policy():
+    rs = []
+    for cell, gain in (("far", 100.0), ("near", 0.0)):
+        for ep in range(4):
+            rs.append(_rec("attempts", cell, "dqn", ep, R_total=150.0 + ep, success=False))
+            rs.append(_rec("attempts", cell, "dqn-rthres075", ep, R_total=150.0 + ep + gain, success=gain > 0))
+            rs.append(_rec("attempts", cell, "servo", ep, R_total=200.0))
+    t = {t.key: t for t in build_tables(rs, {"attempts": "attempts"}, {"attempts": "dqn"})}["attempts"]
+    assert t.header[1:4] == ["dqn: R_total (success)", "dqn-rthres075: R_total (success)", "servo: R_total (success)"]
+    far, near, pooled = t.rows
+    assert far[0] == "far" and far[1].endswith("(0%)") and far[2].endswith("(100%)")
+    assert far[4].startswith("+100.0 [+100.0, +100.0]*") and "paired, n=4/4" in far[4]
+    assert near[4].startswith("+0.0 [+0.0, +0.0] ")  # no effect: no star
+    assert pooled[0] == "all scenes" and "n=8/8" in pooled[4] and pooled[4].startswith("+50.0")
+    assert pooled[5].startswith("+48.5") and pooled[5].split(" (")[0].endswith("*")  # servo − dqn over both scenes

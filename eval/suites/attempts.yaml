@@ -1,0 +1,21 @@
+# The shipped dqn against the variants tried to make it beat servo (results/ANALYSIS.md,
+# "Attempts"): each variant is its own config and policy, evaluated on the same episodes.
+# Patterns expand to whichever variants are shipped.
+name: attempts
+description: dqn against its trained variants (r_thres, extended observation) and servo/oracle; R_total and success per scene
+table: attempts
+detectors: [yolov8n-onnx]
+policies: [dqn, 'dqn-rthres*', 'dqn-extended*']
+primary_policy: dqn
+baselines: [servo, oracle]
+cells:
+  - {name: far, scenario: {route: far}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
+  - {name: medium, scenario: {route: medium}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
+  - {name: near, scenario: {route: near}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}
+  - {name: drive, scenario: {route: drive}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}, cycle: {speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
+  - {name: night, distribution: {routes: [near, medium, far], hours: [20.0, 28.0], weathers: [clear]}}
+  - {name: fog or snow, distribution: {routes: [near, medium, far], hours: [8.0, 17.0]}, cycle: {weathers: [fog, snow]}}
+  - {name: target lost, distribution: {routes: [near, medium], hours: [8.0, 17.0], weathers: [clear, overcast]}, aim: away}
+episodes: {quick: 6, paper: 30}
+baseline_episodes: {quick: 3, paper: 30}
+seed: 900
