@@ -273,20 +273,28 @@ def train(
 
 @app.command("learning-curve")
 def learning_curve_cmd(
-    run_dir: Path = typer.Argument(..., help="a training run folder (runs/train/NAME) or a shipped policy's folder"),
-    out: Optional[Path] = typer.Option(None, help="PNG to write (default RUN_DIR/learning_curve.png)"),
+    run_dirs: list[Path] = typer.Argument(..., help="training run folders (runs/train/NAME) or shipped policies' folders; "
+                                          "several are drawn on one plot"),
+    out: Optional[Path] = typer.Option(None, help="PNG to write (default RUN_DIR/learning_curve.png; "
+                                       "runs/learning-curves.png for several runs)"),
     window: int = typer.Option(50, min=1, help="episodes in the rolling mean"),
 ) -> None:
     """Plot episode return and success rate against training steps, also while a training runs."""
     from harness.train import learning_curve, plot_learning_curve
 
-    try:
-        curve = learning_curve(run_dir, window)
-    except ValueError as e:
-        raise UserError(str(e)) from None
-    path = plot_learning_curve(run_dir, out, window)
-    Console().print(f"{len(curve['r'])} episodes, {int(curve['steps'][-1]):,} steps; success rate over the last {window}: "
-                    f"{curve['success_rate'][-1]:.0%}, mean return {curve['r_mean'][-1]:.1f}; wrote {path}")
+    curves = {}
+    for run_dir in run_dirs:
+        try:
+            curves[run_dir] = learning_curve(run_dir, window)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+    if out is None and len(run_dirs) > 1:
+        out = Path("runs/learning-curves.png")
+    path = plot_learning_curve(run_dirs if len(run_dirs) > 1 else run_dirs[0], out, window)
+    for run_dir, curve in curves.items():
+        Console().print(f"{run_dir}: {len(curve['r'])} episodes, {int(curve['steps'][-1]):,} steps; success rate over the "
+                        f"last {window}: {curve['success_rate'][-1]:.0%}, mean return {curve['r_mean'][-1]:.1f}")
+    Console().print(f"wrote {path}")
 
 
 @app.command("policy-map")

@@ -416,28 +416,42 @@ def learning_curve(run_dir: Path | str, window: int = 50) -> dict[str, np.ndarra
             "r_mean": rolling(r), "success_rate": rolling(success)}
 
 
-def plot_learning_curve(run_dir: Path | str, out: Path | str | None = None, window: int = 50) -> Path:
-    """PNG of episode return and success rate against training steps (rolling mean over ``window`` episodes)."""
+def plot_learning_curve(run_dir: Path | str | list, out: Path | str | None = None, window: int = 50) -> Path:
+    """PNG of episode return and success rate against training steps (rolling mean over ``window`` episodes).
+
+    :param run_dir: one run folder, or several to draw on the same axes (variants of one policy:
+        their success rates compare directly; their returns each follow their own training reward).
+    :param out: the PNG (default ``RUN_DIR/learning_curve.png``; required for several runs).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    run = Path(run_dir)
-    df = learning_curve(run, window)
-    out = Path(out) if out is not None else run / "learning_curve.png"
+    runs = [Path(r) for r in run_dir] if isinstance(run_dir, (list, tuple)) else [Path(run_dir)]
+    if out is None and len(runs) > 1:
+        raise ValueError("several runs: name the PNG to write (out)")
+    curves = [learning_curve(run, window) for run in runs]
+    out = Path(out) if out is not None else runs[0] / "learning_curve.png"
     fig, (ax_r, ax_s) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    ax_r.plot(df["steps"], df["r"], ".", ms=2, alpha=0.25, color="tab:blue", label="episode")
-    ax_r.plot(df["steps"], df["r_mean"], color="tab:blue", label=f"mean of {window}")
-    ax_r.set_ylabel("episode return (R_total)")
+    if len(runs) == 1:
+        df = curves[0]
+        ax_r.plot(df["steps"], df["r"], ".", ms=2, alpha=0.25, color="tab:blue", label="episode")
+        ax_r.plot(df["steps"], df["r_mean"], color="tab:blue", label=f"mean of {window}")
+        ax_s.plot(df["steps"], df["success_rate"], color="tab:green")
+        ax_r.set_title(f"{runs[0].name}: {len(df['r'])} episodes, {int(df['steps'][-1]):,} steps")
+    else:
+        for run, df in zip(runs, curves):
+            line, = ax_r.plot(df["steps"], df["r_mean"], label=f"{run.name} ({int(df['steps'][-1]):,} steps)")
+            ax_s.plot(df["steps"], df["success_rate"], color=line.get_color())
+        ax_r.set_title(f"{len(runs)} trainings, rolling mean of {window} episodes")
+    ax_r.set_ylabel("episode return (R_total)" if len(runs) == 1 else "episode return (own training reward)")
     ax_r.legend(loc="upper left", fontsize=8)
-    ax_s.plot(df["steps"], df["success_rate"], color="tab:green")
     ax_s.set_ylim(-0.02, 1.02)
     ax_s.set_ylabel(f"success rate ({window} episodes)")
     ax_s.set_xlabel("training steps")
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
-    ax_r.set_title(f"{run.name}: {len(df['r'])} episodes, {int(df['steps'][-1]):,} steps")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

@@ -130,6 +130,18 @@ def test_learning_curve_drops_episodes_a_resumed_run_redid(tmp_path):
     assert curve["r"].tolist() == [1.0, 2.0, 3.0, 295.0]
     assert curve["success"].tolist() == [0, 0, 0, 1] and curve["success_rate"].tolist() == [0, 0, 0, 0.5]
 
+    # several runs on one plot (variants compared by success rate); it must be told where to write
+    from harness.train import plot_learning_curve
+
+    other = tmp_path / "other"
+    (other / "monitor").mkdir(parents=True)
+    (other / "monitor" / "env0-from0000000.monitor.csv").write_text(
+        '#{"t_start": 0.0}\nr,l,t,end_reason\n290.0,30,1.0,success\n5.0,256,2.0,truncated\n')
+    png = plot_learning_curve([tmp_path, other], tmp_path / "both.png", window=2)
+    assert png.stat().st_size > 5_000
+    with pytest.raises(ValueError, match="name the PNG"):
+        plot_learning_curve([tmp_path, other])
+
 
 def test_ship_policy_copies_the_policy_its_curve_and_card(tmp_path, monkeypatch):
     import harness.policies as policies
