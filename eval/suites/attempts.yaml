@@ -16,6 +16,6 @@ cells:
   - {name: night, distribution: {routes: [near, medium, far], hours: [20.0, 28.0], weathers: [clear]}}
   - {name: fog or snow, distribution: {routes: [near, medium, far], hours: [8.0, 17.0]}, cycle: {weathers: [fog, snow]}}
   - {name: target lost, distribution: {routes: [near, medium], hours: [8.0, 17.0], weathers: [clear, overcast]}, aim: away}
-episodes: {quick: 6, paper: 30}
+episodes: {quick: 8, paper: 30}
 baseline_episodes: {quick: 3, paper: 30}
 seed: 900
