@@ -108,7 +108,7 @@ class SuiteSpec(_Strict):
     @field_validator("policies", "baselines")
     @classmethod
     def _known_policies(cls, v: list[str]) -> list[str]:
-        from harness.policies import POLICY_NAMES
+        from harness.policies import POLICY_NAMES, PolicyError, split_policy_options
 
         # a pattern ("dqn-seed*") stands for the shipped policies it matches, none or several: the
         # suites name seeds and optional policies once and run whichever are shipped
@@ -119,7 +119,11 @@ class SuiteSpec(_Strict):
             else:
                 expanded.append(name)
         v = list(dict.fromkeys(expanded))
-        for name in v:
+        for full in v:
+            try:
+                name, _ = split_policy_options(full)
+            except PolicyError as e:
+                raise ValueError(str(e)) from None
             if name not in POLICY_NAMES and not name.startswith("dqn:"):
                 close = difflib.get_close_matches(name, POLICY_NAMES, n=1)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""

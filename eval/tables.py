@@ -443,7 +443,7 @@ def attempts(results, suite: str = "attempts", primary: str | None = None) -> Ta
                         for p in others]
         t.rows.append(row)
     t.notes.append("R_total under PTZ-v0's reward (r_thres 0.6) for every policy, whatever it was trained with. "
-                   + _SIGNIFICANCE_NOTE.replace("first policy minus the baseline", "the named policy minus " + (main or "the primary")))
+                   + _SIGNIFICANCE_NOTE.replace("the first policy minus the baseline", "the named policy minus " + (main or "the primary")))
     return t
 
 

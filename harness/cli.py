@@ -395,7 +395,7 @@ def run(
     suite: str = typer.Argument(..., help="suite name (eval/suites/*.yaml) or a YAML path"),
     scale: str = typer.Option("quick", help="quick or paper (episodes per cell)"),
     detectors: Optional[str] = typer.Option(None, help="comma-separated detectors replacing the suite's"),
-    policy: Optional[str] = typer.Option(None, help="learned policy replacing the suite's (baselines stay): dqn, dqn:PATH"),
+    policy: Optional[str] = typer.Option(None, help="learned policy replacing the suite's (baselines stay): dqn, dqn:PATH, dqn@eps=0.05"),
     workers: int = typer.Option(1, min=1, help="worker processes (each keeps its SAPIEN scene)"),
     executor: str = typer.Option("local", help="local or ray"),
     out: Optional[Path] = typer.Option(None, help="run folder (default runs/SUITE-SCALE)"),

@@ -10,7 +10,9 @@ A policy maps the env's observation (and info) to an action. The baselines:
 * ``oracle``: the same controller steering by the ground-truth target box
   (privileged information): the upper bound a learned policy is read against.
 
-``dqn`` loads an SB3 DQN checkpoint (the shipped default, or ``dqn:PATH``).
+``dqn`` loads an SB3 DQN checkpoint (the shipped default, or ``dqn:PATH``). A learned
+policy's name takes options after ``@``: ``dqn@eps=0.05`` acts epsilon-greedily (a
+random action with probability 0.05, seeded per episode), as DQN papers evaluate.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from scenes.camera import PTZCommand, look_at_angles
 from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
-__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "policy_version", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
+__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "policy_version",
+           "split_policy_options", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
@@ -212,9 +215,13 @@ class DQNPolicy:
     :data:`harness.env.EXTENDED_OBS_DIM` long) is given the same extended features, built
     from ``PTZ-v0``'s observation, ``info["zoom_frac"]`` and the action it took last, so
     every suite runs it on the same ``PTZ-v0`` episodes as the rest.
+
+    :param path: a ``policy.zip`` or a folder holding one.
+    :param name: the name results carry.
+    :param eps: probability of a uniformly random action instead of the greedy one (0: greedy).
     """
 
-    def __init__(self, path: Path | str, name: str = "dqn"):
+    def __init__(self, path: Path | str, name: str = "dqn", eps: float = 0.0):
         from stable_baselines3 import DQN
 
         p = Path(path)
@@ -232,9 +239,13 @@ class DQNPolicy:
 
         self.extended = self.model.observation_space.shape == (EXTENDED_OBS_DIM,)
         self._last_action: int | None = None
+        self.eps = eps
+        self.rng = np.random.default_rng(0)
 
     def reset(self, seed: int | None = None) -> None:
         self._last_action = None
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
 
     def act(self, obs, info) -> int:
         obs = np.asarray(obs, np.float32)
@@ -243,6 +254,8 @@ class DQNPolicy:
 
             obs = extended_observation(obs, info["zoom_frac"], self._last_action)
         action, _ = self.model.predict(obs, deterministic=True)
+        if self.eps > 0 and self.rng.random() < self.eps:
+            action = self.rng.integers(self.model.action_space.n)
         self._last_action = int(action)
         return int(action)
 
@@ -263,6 +276,34 @@ _SHIPPED = _shipped()
 POLICY_NAMES = ("static", "random", "servo", "oracle", *_SHIPPED)
 
 
+#: options a learned policy's name may carry after "@", with their types
+_OPTIONS = {"eps": float}
+
+
+def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
+    """``"dqn@eps=0.05"`` -> ``("dqn", {"eps": 0.05})``; a name without ``@`` has no options.
+
+    :raises PolicyError: an unknown option, a malformed one, or options on a baseline.
+    """
+    if "@" not in name:
+        return name, {}
+    base, _, spec = name.partition("@")
+    if base in ("static", "random", "servo", "oracle"):
+        raise PolicyError(f"policy {name!r}: options (@...) are for learned policies, not the baseline {base!r}")
+    opts: dict[str, Any] = {}
+    for item in spec.split(","):
+        key, eq, value = item.partition("=")
+        if key not in _OPTIONS or not eq:
+            raise PolicyError(f"policy {name!r}: unknown option {item!r}; known: " + ", ".join(f"{k}=VALUE" for k in _OPTIONS))
+        try:
+            opts[key] = _OPTIONS[key](value)
+        except ValueError:
+            raise PolicyError(f"policy {name!r}: {key} must be a number, got {value!r}") from None
+    if not 0.0 <= opts.get("eps", 0.0) <= 1.0:
+        raise PolicyError(f"policy {name!r}: eps must be between 0 and 1")
+    return base, opts
+
+
 def policy_version(name: str) -> str:
     """A learned policy's weights fingerprint (first 12 hex digits of the SHA-256 of its ``policy.zip``); ``""`` for a baseline.
 
@@ -270,6 +311,7 @@ def policy_version(name: str) -> str:
     """
     import hashlib
 
+    name, _ = split_policy_options(name)
     if name in _SHIPPED:
         path = POLICIES_DIR / _SHIPPED[name] / "policy.zip"
     elif name.startswith("dqn:"):
@@ -281,7 +323,9 @@ def policy_version(name: str) -> str:
 
 
 def make_policy(name: str, seed: int = 0) -> Policy:
-    """Build a policy by name: a baseline, a shipped DQN, or ``dqn:PATH``."""
+    """Build a policy by name: a baseline, a shipped DQN, or ``dqn:PATH``; learned ones take ``@eps=P``."""
+    full = name
+    name, opts = split_policy_options(name)
     if name == "static":
         return StaticPolicy()
     if name == "random":
@@ -291,9 +335,9 @@ def make_policy(name: str, seed: int = 0) -> Policy:
     if name == "oracle":
         return OraclePolicy()
     if name in _SHIPPED:
-        return DQNPolicy(POLICIES_DIR / _SHIPPED[name], name=name)
+        return DQNPolicy(POLICIES_DIR / _SHIPPED[name], name=full, **opts)
     if name.startswith("dqn:"):
-        return DQNPolicy(name[4:], name=name)
+        return DQNPolicy(name[4:], name=full, **opts)
     close = difflib.get_close_matches(name, POLICY_NAMES, n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     raise PolicyError(f"unknown policy {name!r}{hint}; known: {', '.join(POLICY_NAMES)}, or dqn:PATH")

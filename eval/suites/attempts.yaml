@@ -2,10 +2,10 @@
 # "Attempts"): each variant is its own config and policy, evaluated on the same episodes.
 # Patterns expand to whichever variants are shipped.
 name: attempts
-description: dqn against its trained variants (r_thres, extended observation) and servo/oracle; R_total and success per scene
+description: dqn against its variants (epsilon-greedy evaluation, r_thres, extended observation) and servo/oracle; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
-policies: [dqn, 'dqn-rthres*', 'dqn-extended*']
+policies: [dqn, 'dqn@eps=0.05', 'dqn-rthres*', 'dqn-extended*']
 primary_policy: dqn
 baselines: [servo, oracle]
 cells:

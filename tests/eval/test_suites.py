@@ -84,3 +84,15 @@ def test_policy_patterns_expand_to_the_shipped_policies_and_may_match_none(tmp_p
     from eval.runner import plan_jobs
 
     assert {j.policy for j in plan_jobs([s], "quick")} == {"dqn", *s.baselines}  # 0 episodes: not planned at all
+
+
+def test_policy_options_are_checked_when_a_suite_loads(tmp_path):
+    from eval.suite import SuiteError, load_suite
+
+    good = tmp_path / "eps.yaml"
+    good.write_text("name: eps\ntable: table4\npolicies: [dqn, 'dqn@eps=0.05']\ncells: [{name: near, scenario: {route: near}}]\n")
+    assert load_suite(str(good)).policies == ["dqn", "dqn@eps=0.05"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\ntable: table4\npolicies: ['dqn@epsilon=0.05']\ncells: [{name: near, scenario: {route: near}}]\n")
+    with pytest.raises(SuiteError, match="unknown option"):
+        load_suite(str(bad))

@@ -209,3 +209,27 @@ def test_a_policy_trained_on_the_extended_env_runs_on_ptz_v0(tmp_path):
         obs_b, _, _, _, info = base.step(a)
         obs_e = ext.step(a)[0]
     assert q_values(policy.model, np.array([[0.0, 0.0, 1.0]])).shape == (1, 7)  # policy maps take the 3-d state
+
+
+def test_epsilon_greedy_option_on_a_learned_policy():
+    from harness.policies import split_policy_options
+
+    assert split_policy_options("dqn") == ("dqn", {})
+    assert split_policy_options("dqn@eps=0.05") == ("dqn", {"eps": 0.05})
+    for bad, why in (("dqn@epsilon=0.1", "unknown option"), ("dqn@eps=lots", "must be a number"),
+                     ("dqn@eps=2", "between 0 and 1"), ("servo@eps=0.1", "baseline")):
+        with pytest.raises(PolicyError, match=why):
+            make_policy(bad)
+    greedy, noisy = make_policy("dqn"), make_policy("dqn@eps=0.5")
+    assert noisy.name == "dqn@eps=0.5" and noisy.eps == 0.5
+    obs = np.array([0.5, 0.0, 1.0], np.float32)
+    best = greedy.act(obs, {})
+
+    def actions(seed):
+        noisy.reset(seed)
+        return [noisy.act(obs, {}) for _ in range(200)]
+
+    first = actions(3)
+    assert first == actions(3)  # seeded per episode: the same episode acts the same
+    share = sum(a != best for a in first) / len(first)
+    assert 0.3 < share < 0.55  # random half the time, and 1 in 7 of those is the greedy action anyway
