@@ -200,11 +200,11 @@ def _pstat(res, policy: str, pols: list[str], value, **kw) -> Stat:
 
 
 def _per_episode(res, policy: str, pols: list[str], value, **kw) -> dict:
-    """Episode index -> ``value``, averaged over a seed group's seeds (they share each episode's scenario)."""
+    """(cell, detector, episode index) -> ``value``, averaged over a seed group's seeds (they share each episode's scenario)."""
     acc: dict = {}
     for m in _members(policy, pols):
         for r in _by(res, policy=m, **kw):
-            acc.setdefault((r.get("detector"), r["episode"]), []).append(value(r))
+            acc.setdefault((r["cell"], r.get("detector"), r["episode"]), []).append(value(r))
     return {k: float(np.mean(v)) for k, v in acc.items()}
 
 
@@ -433,14 +433,9 @@ def attempts(results, suite: str = "attempts", primary: str | None = None) -> Ta
         for p in pols:
             s, ok = _pstat(res, p, pols, total, **kw), _pstat(res, p, pols, lambda r: float(r["success"]), **kw)
             row.append(f"{s.fmt(1)} ({ok.mean * 100:.0f}%)" if s.n else "–")
-        if main:
-            if cell is None:  # pool over scenes: an episode is (scene, detector, index)
-                per = {p: {(r["cell"], r.get("detector"), r["episode"]): total(r) for m in _members(p, pols) for r in _by(res, policy=m)}
-                       for p in pols}
-                row += [diff_ci(per[p], per[main], digits=1) for p in others]
-            else:
-                row += [diff_ci(_per_episode(res, p, pols, total, **kw), _per_episode(res, main, pols, total, **kw), digits=1)
-                        for p in others]
+        if main:  # over all scenes when cell is None: an episode is (scene, detector, index)
+            row += [diff_ci(_per_episode(res, p, pols, total, **kw), _per_episode(res, main, pols, total, **kw), digits=1)
+                    for p in others]
         t.rows.append(row)
     t.notes.append("R_total under PTZ-v0's reward (r_thres 0.6) for every policy, whatever it was trained with. "
                    + _SIGNIFICANCE_NOTE.replace("the first policy minus the baseline", "the named policy minus " + (main or "the primary")))

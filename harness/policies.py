@@ -235,9 +235,10 @@ class DQNPolicy:
             raise PolicyError(f"could not load policy {p}: {e}") from e
         self.name = name
         self.path = p
-        from .env import EXTENDED_OBS_DIM
+        from .env import EXTENDED_OBS_DIM, extended_observation
 
         self.extended = self.model.observation_space.shape == (EXTENDED_OBS_DIM,)
+        self._extend = extended_observation
         self._last_action: int | None = None
         self.eps = eps
         self.rng = np.random.default_rng(0)
@@ -250,9 +251,7 @@ class DQNPolicy:
     def act(self, obs, info) -> int:
         obs = np.asarray(obs, np.float32)
         if self.extended and obs.shape != (self.model.observation_space.shape[0],):
-            from .env import extended_observation
-
-            obs = extended_observation(obs, info["zoom_frac"], self._last_action)
+            obs = self._extend(obs, info["zoom_frac"], self._last_action)
         action, _ = self.model.predict(obs, deterministic=True)
         if self.eps > 0 and self.rng.random() < self.eps:
             action = self.rng.integers(self.model.action_space.n)
