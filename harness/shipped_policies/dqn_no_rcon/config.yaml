@@ -1,4 +1,4 @@
-total_timesteps: 15000
+total_timesteps: 158720
 learning_rate: 0.001
 buffer_size: 20000
 batch_size: 256
@@ -12,7 +12,7 @@ net_arch:
 - 64
 - 64
 seed: 0
-n_envs: 1
+n_envs: 2
 detector: yolov8n-onnx
 detector_kwargs:
   threads: 1
@@ -21,19 +21,30 @@ reward:
   use_con: false
 scenarios:
   hours:
-  - 7.0
-  - 18.0
+  - 0.0
+  - 24.0
   weathers:
   - clear
   - overcast
+  - fog
   - rain
+  - snow
   routes:
   - near
   - medium
   - far
   - drive
+  speed_levels:
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  decoy_prob: 0.25
   aim_offset_frac: 0.8
-checkpoint_every: 2500
+checkpoint_every: 10000
 eval_every: 0
 eval_episodes: 5
 out: runs/train/dqn_no_rcon
