@@ -562,7 +562,8 @@ def behaviour(results) -> Table | None:
     if not res:
         return None
     header = ["suite", "policy", "episodes", "success", "steps (median)"] + [f"{a} share" for a in ACTION_NAMES] + [
-        "only stay", "r_pos (mean)", "r_con (mean)", "steps clipped to 0 by r_thres", "steps with a detection"]
+        "idle share", "idle throughout", "r_pos (mean)", "r_con (mean)", "steps clipped to 0 by r_thres",
+        "steps with a detection"]
     t = Table("behaviour", "Policy behaviour: what each policy did and what the reward terms gave (per step, mean over episodes)", header)
     suites = list(dict.fromkeys(r["suite"] for r in sorted(res, key=lambda r: r["id"])))
     for suite in suites:
@@ -573,14 +574,28 @@ def behaviour(results) -> Table | None:
             for r in eps:
                 counts += np.bincount([int(c) for c in r["action_trace"]], minlength=len(ACTION_NAMES))[: len(ACTION_NAMES)]
             shares = counts / max(counts.sum(), 1)
-            only_stay = sum(bool(r["action_trace"]) and set(r["action_trace"]) == {str(ACTION_NAMES.index("stay"))} for r in eps)
+            idle = [_idle_steps(r) for r in eps]
+            idle_share = sum(idle) / max(sum(len(r["action_trace"]) for r in eps), 1)
+            idle_throughout = sum(bool(r["action_trace"]) and k == len(r["action_trace"]) for r, k in zip(eps, idle))
             mean = lambda key: f"{np.mean([r[key] for r in eps]):.3f}"  # noqa: E731
             t.rows.append([suite, p, str(len(eps)), f"{np.mean([r['success'] for r in eps]):.0%}",
                            f"{np.median([r['steps'] for r in eps]):.0f}"] + [f"{x:.0%}" for x in shares] + [
-                f"{only_stay}/{len(eps)}", mean("r_pos_mean"), mean("r_con_mean"), f"{np.mean([r['clipped_frac'] for r in eps]):.0%}",
-                f"{np.mean([r['detected_frac'] for r in eps]):.0%}"])
-    t.notes.append("`only stay`: episodes in which the policy chose `stay` at every step (it acts like `static`).")
+                f"{idle_share:.0%}", f"{idle_throughout}/{len(eps)}", mean("r_pos_mean"), mean("r_con_mean"),
+                f"{np.mean([r['clipped_frac'] for r in eps]):.0%}", f"{np.mean([r['detected_frac'] for r in eps]):.0%}"])
+    t.notes.append("`idle`: a step at which the camera did not move: `stay`, or a zoom command at its zoom limit "
+                   "(`zoom_out` at the widest zoom is `stay` by another name). `idle throughout`: episodes idle at "
+                   "every step (the policy acts like `static`).")
     return t
+
+
+def _idle_steps(result: dict) -> int:
+    """Steps of one episode at which the camera did not move: ``stay``, or a zoom command that left the zoom as it was."""
+    from harness.env import ACTION_NAMES
+
+    stay = str(ACTION_NAMES.index("stay"))
+    zooms = {str(ACTION_NAMES.index("zoom_in")), str(ACTION_NAMES.index("zoom_out"))}
+    z = result.get("zoom_trace") or []  # z[t] is the zoom before action t
+    return sum(a == stay or (a in zooms and t + 1 < len(z) and z[t + 1] == z[t]) for t, a in enumerate(result["action_trace"]))
 
 
 #: a suite's ``table:`` key -> the function that builds that table for one suite's results

@@ -73,8 +73,10 @@ def plot_action_map(model, out: Path | str, title: str = "", G: float = 1 / 0.03
     ax2.set_title("s_a = 1 (expected size)")
     cbar = fig.colorbar(mesh, ax=[ax1, ax2], ticks=range(len(ACTION_NAMES)), fraction=0.04)
     cbar.ax.set_yticklabels(ACTION_NAMES)
+    extended = model.observation_space.shape[0] == EXTENDED_OBS_DIM
     fig.suptitle((title + ": " if title else "") + f"greedy action; nothing detected -> {ACTION_NAMES[int(empty[0])]} "
-                 f"(Q gap {float(gap[0]):.2f})", fontsize=10)
+                 f"(Q gap {float(gap[0]):.2f})" + ("; extended state at the widest zoom, no last action" if extended else ""),
+                 fontsize=10)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, bbox_inches="tight")

@@ -205,16 +205,22 @@ def test_tables_pool_seeds_and_compare_with_the_baselines():
     assert t4["dqn (2 seeds) − servo [95% CI]"][0].startswith("+100 pp [+100, +100]*")
 
 
-def test_behaviour_table_counts_actions_and_stay_only_episodes():
-    rs = [_rec("distance", "far", "dqn", 0, action_trace="6666", r_pos_mean=0.5, r_con_mean=0.8, clipped_frac=1.0, detected_frac=1.0),
-          _rec("distance", "far", "dqn", 1, action_trace="4466", r_pos_mean=0.7, r_con_mean=0.9, clipped_frac=0.0, detected_frac=0.5),
+def test_behaviour_table_counts_actions_and_idle_episodes():
+    # episode 0: stay, then zoom_out at the widest zoom (the zoom does not change): idle throughout
+    # episode 1: two zoom_ins that zoom, then two stays: idle half the time
+    rs = [_rec("distance", "far", "dqn", 0, action_trace="6656", zoom_trace=[1.0] * 5, r_pos_mean=0.5, r_con_mean=0.8,
+               clipped_frac=1.0, detected_frac=1.0),
+          _rec("distance", "far", "dqn", 1, action_trace="4466", zoom_trace=[1.0, 1.5, 2.25, 2.25, 2.25], r_pos_mean=0.7,
+               r_con_mean=0.9, clipped_frac=0.0, detected_frac=0.5),
           _rec("distance", "far", "servo", 0)]  # an older result without the fields: left out
     t = {t.key: t for t in build_tables(rs)}["behaviour"]
     assert len(t.rows) == 1
     row = dict(zip(t.header, t.rows[0]))
     assert row["policy"] == "dqn" and row["episodes"] == "2"
-    assert row["stay share"] == "75%" and row["zoom_in share"] == "25%" and row["right share"] == "0%"
-    assert row["only stay"] == "1/2" and row["r_pos (mean)"] == "0.600" and row["steps clipped to 0 by r_thres"] == "50%"
+    assert row["stay share"] == "62%" and row["zoom_in share"] == "25%" and row["zoom_out share"] == "12%"
+    assert row["right share"] == "0%"
+    assert row["idle share"] == "75%" and row["idle throughout"] == "1/2"
+    assert row["r_pos (mean)"] == "0.600" and row["steps clipped to 0 by r_thres"] == "50%"
 
 
 def test_attempts_table_compares_each_variant_with_the_primary_policy():
