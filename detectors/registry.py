@@ -19,7 +19,8 @@ from typing import Any
 
 from .base import DetectorError
 
-__all__ = ["WEIGHTS_DIR", "DetectorEntry", "register", "make_detector", "list_detectors", "get_entry", "DEFAULT_DETECTOR"]
+__all__ = ["WEIGHTS_DIR", "DetectorEntry", "register", "make_detector", "list_detectors", "get_entry", "DEFAULT_DETECTOR",
+           "detector_version"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 #: The detector the env runs in the loop unless told otherwise.
@@ -90,6 +91,27 @@ def get_entry(name: str) -> DetectorEntry:
     return _REGISTRY[name]
 
 
+def _weights_path(weights: Any) -> Path:
+    """An entry's ``weights``: absolute, or an existing relative path, or else a file in :data:`WEIGHTS_DIR`."""
+    w = Path(weights)
+    return w if w.is_absolute() or w.exists() else WEIGHTS_DIR / w
+
+
+def detector_version(name: str) -> str:
+    """A registered detector's weights fingerprint (first 12 hex digits of the SHA-256 of its weights file).
+
+    ``""`` for an entry without a weights file. Results carry it, so a resumed run re-runs the
+    episodes of a detector retrained since.
+    """
+    import hashlib
+
+    weights = get_entry(name).kwargs.get("weights")
+    if weights is None:
+        return ""
+    path = _weights_path(weights)
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
+
+
 def make_detector(name: str, **overrides: Any):
     """Build a registered detector; ``overrides`` replace the entry's keyword arguments.
 
@@ -98,8 +120,7 @@ def make_detector(name: str, **overrides: Any):
     entry = get_entry(name)
     kwargs = {**entry.kwargs, **overrides}
     if "weights" in kwargs and kwargs["weights"] is not None:
-        w = Path(kwargs["weights"])
-        kwargs["weights"] = w if w.is_absolute() or w.exists() else WEIGHTS_DIR / w
+        kwargs["weights"] = _weights_path(kwargs["weights"])
     module_name, attr = entry.factory.split(":")
     factory = getattr(importlib.import_module(module_name), attr)
     det = factory(**kwargs)

@@ -36,6 +36,8 @@ class EpisodeJob:
     run_id: str = "run"
     policy_version: str = ""
     """the learned policy's weights fingerprint (:func:`harness.policies.policy_version`); "" for a baseline"""
+    detector_version: str = ""
+    """the detector's weights fingerprint (:func:`detectors.registry.detector_version`)"""
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -143,6 +145,7 @@ def run_episode(job: EpisodeJob) -> dict:
     result = {
         "id": job.id, "suite": job.suite, "cell": job.cell, "detector": job.detector, "policy": job.policy,
         "episode": job.episode, "seed": job.seed, "policy_version": job.policy_version,
+        "detector_version": job.detector_version,
         "steps": len(rewards), "success": bool(success),
         "end_reason": info.get("end_reason"), "R_total": float(sum(rewards)),
         "first_conf": confs[0], "final_conf": float(np.mean(tail)),

@@ -3,7 +3,8 @@
 Results are appended, one JSON line per finished episode, to
 ``RUN_DIR/results.jsonl`` by the main process only (flush + fsync per line),
 so a killed run loses at most the episodes in flight. ``--resume`` skips
-every episode whose id is already there; tables are computed from the
+every episode whose id is already there, run by the same policy and
+detector weights (their fingerprints are in each result); tables are computed from the
 results file alone, so an interrupted-then-resumed run gives the same
 tables as an uninterrupted one.
 """
@@ -37,10 +38,12 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
     :param policy: replace each suite's learned policies (baselines stay).
     :param log_sample: log only the first N episodes of each cell, policy and detector (None: all).
     """
+    from detectors.registry import detector_version
     from harness.policies import policy_version
 
     jobs = []
     versions: dict[str, str] = {}
+    det_versions: dict[str, str] = {}
     for suite in suites:
         dets = detectors or suite.detectors
         learned = [policy] if policy else suite.policies
@@ -54,6 +57,7 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
                             id=f"{suite.name}/{cell.name}/{det}/{pol}/{ep}", suite=suite.name, cell=cell.name, detector=det,
                             policy=pol, episode=ep, seed=suite.seed * 1000 + ci * 100 + ep, scenario_json=spec.model_dump_json(),
                             max_steps=suite.max_steps, run_id=run_id, policy_version=version,
+                            detector_version=det_versions.setdefault(det, detector_version(det)),
                             log_dir=str(log_dir) if log_dir and (log_sample is None or ep < log_sample) else None,
                         ))
     return jobs
@@ -175,9 +179,11 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     members = expand_suite(suite)
     log_dir = run_dir / "episodes" if log_episodes else None
     jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name, log_sample=log_sample)
-    # done: the same episode by the same weights (a policy retrained since has its episodes run again)
-    done = {(r["id"], r.get("policy_version", "")) for r in read_results(run_dir)}
-    todo = [j for j in jobs if (j.id, j.policy_version) not in done]
+    # done: the same episode by the same weights (a policy or detector retrained since has its episodes run
+    # again); a result written before detectors were fingerprinted counts as done by the current detector
+    done = {(r["id"], r.get("policy_version", ""), r.get("detector_version")) for r in read_results(run_dir)}
+    todo = [j for j in jobs if (j.id, j.policy_version, j.detector_version) not in done
+            and (j.id, j.policy_version, None) not in done]
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
                                                    "tables": {s.name: s.table for s in members},
                                                    "primary": {s.name: policy or s.primary_policy for s in members},

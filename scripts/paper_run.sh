@@ -3,7 +3,7 @@
 # `confidence`), learned policies and baselines alike, into results/paper/. It takes
 # several hours on 2 CPU cores, so it resumes: the per-episode results in
 # results/paper/results.jsonl are committed, and a second call runs only what is missing
-# (and again the episodes of any policy retrained since). Episode logs are kept for the
+# (and again the episodes of any policy or detector retrained since). Episode logs are kept for the
 # first episode of each cell, policy and detector (results/paper/episodes/, not committed).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -1,5 +1,6 @@
 """The smoke suite end to end, and resume after a killed run."""
 
+import json
 import os
 import signal
 import subprocess
@@ -114,3 +115,55 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
     latest = {r["id"]: r for r in read_results(out)}
     assert latest.keys() == first.keys()
     assert {r["policy_version"] for r in latest.values() if r["policy"] != "static"} == {policy_version(f"dqn:{weights}")} != {old}
+
+
+def test_resume_reruns_the_episodes_of_a_retrained_detector(tmp_path):
+    import shutil
+
+    import onnx
+
+    from detectors.registry import WEIGHTS_DIR, _REGISTRY, detector_version, register
+
+    weights = tmp_path / "det.onnx"
+    shutil.copy(WEIGHTS_DIR / "yolov8n.onnx", weights)
+    register("test-retrained", "detectors.onnx:OnnxDetector", weights=str(weights))
+    try:
+        suite = tmp_path / "mini.yaml"
+        suite.write_text(
+            "name: distance\ntable: table2-distance\ndetectors: [test-retrained, yolov8n-onnx]\npolicies: []\nbaselines: [static]\n"
+            "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
+            "episodes: {quick: 1, paper: 1}\nmax_steps: 3\nseed: 3\n")
+        out = tmp_path / "run"
+        run_suite(str(suite), out=out, log_episodes=False)
+        old = detector_version("test-retrained")
+        assert {r["detector_version"] for r in read_results(out)} == {old, detector_version("yolov8n-onnx")}
+        run_suite(str(suite), out=out, resume=True, log_episodes=False)  # nothing changed: nothing runs
+        assert len((out / "results.jsonl").read_text().splitlines()) == 2
+        model = onnx.load(str(weights))
+        model.doc_string = "retrained"  # other bytes, same graph
+        onnx.save(model, str(weights))
+        assert detector_version("test-retrained") != old
+        run_suite(str(suite), out=out, resume=True, log_episodes=False)
+        lines = (out / "results.jsonl").read_text().splitlines()
+        assert len(lines) == 3 and json.loads(lines[-1])["detector"] == "test-retrained"  # only its episode again
+        assert {r["detector_version"] for r in read_results(out) if r["detector"] == "test-retrained"} == {
+            detector_version("test-retrained")}
+    finally:
+        _REGISTRY.pop("test-retrained", None)
+
+
+def test_results_written_before_detector_fingerprints_still_count_as_done(tmp_path):
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: []\nbaselines: [static]\n"
+        "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
+        "episodes: {quick: 1, paper: 1}\nmax_steps: 3\nseed: 3\n")
+    out = tmp_path / "run"
+    run_suite(str(suite), out=out, log_episodes=False)
+    path = out / "results.jsonl"
+    records = [json.loads(line) for line in path.read_text().splitlines()]
+    for r in records:
+        del r["detector_version"]
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    run_suite(str(suite), out=out, resume=True, log_episodes=False)
+    assert len(path.read_text().splitlines()) == 1
