@@ -281,7 +281,9 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         )
         remaining = cfg.total_timesteps
     (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))
-    record = TrainingRecord(run, ckpt)
+    from detectors.registry import detector_version
+
+    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector))
     every = max(cfg.checkpoint_every // cfg.n_envs, 1)
     callbacks = [
         CheckpointCallback(save_freq=every, save_path=str(run / "checkpoints"), name_prefix="dqn", save_replay_buffer=True),
@@ -324,8 +326,10 @@ class TrainingRecord:
     checkpoint (the steps after it are redone by the resumed segment, which starts there).
     """
 
-    def __init__(self, run: Path, ckpt: Path | None):
+    def __init__(self, run: Path, ckpt: Path | None, detector_version: str = ""):
+        """:param detector_version: fingerprint of the in-loop detector's weights this segment trains against."""
         self.path = run / "training.json"
+        self.detector_version = detector_version
         before = json.loads(self.path.read_text()).get("segments", []) if ckpt is not None and self.path.is_file() else []
         # records written before segments had step ranges: one segment from step 0
         before = [{**seg, "from_step": seg.get("from_step", 0), "to_step": seg.get("to_step", seg.get("steps", 0))} for seg in before]
@@ -338,7 +342,8 @@ class TrainingRecord:
     def write(self, num_timesteps: int, finished: bool = False) -> None:
         elapsed = time.time() - self.t0
         seg = {"from_step": self.start, "to_step": int(num_timesteps), "seconds": round(elapsed, 1),
-               "resumed_from": self.resumed_from, "finished": finished, "machine": machine()}
+               "resumed_from": self.resumed_from, "finished": finished, "machine": machine(),
+               "detector_version": self.detector_version}
         segments = [*self.before, seg]
         done = int(num_timesteps) - self.start
         tmp = self.path.with_suffix(".json.tmp")
@@ -479,7 +484,9 @@ def ship_policy(run_dir: Path, name: str, command: str) -> Path:
     record = json.loads((run_dir / "training.json").read_text())
     card = {"name": name, "command": command, "seed": cfg["seed"], "total_timesteps": cfg["total_timesteps"],
             "num_timesteps": record["num_timesteps"], "detector": cfg["detector"], "reward": cfg["reward"],
-            "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record}
+            "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record,
+            # the in-loop detector's weights each segment trained against (a retrained detector makes the policy stale)
+            "detector_versions": sorted({s["detector_version"] for s in record.get("segments", []) if s.get("detector_version")})}
     from stable_baselines3 import DQN
 
     from .inspect_policy import plot_action_map

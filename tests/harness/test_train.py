@@ -156,4 +156,7 @@ def test_ship_policy_copies_the_policy_its_curve_and_card(tmp_path, monkeypatch)
     card = json.loads((dest / "card.json").read_text())
     assert card["command"] == "harness train mini" and card["num_timesteps"] == 120 and card["n_envs"] == 1
     assert card["training"]["segments"][0]["machine"]["cpus"] >= 1
+    from detectors.registry import detector_version
+
+    assert card["detector_versions"] == [detector_version(cfg.detector)] and len(card["detector_versions"][0]) == 12
     assert card["policy_map"]["nothing detected"] in ("right", "left", "up", "down", "zoom_in", "zoom_out", "stay")
