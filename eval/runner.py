@@ -184,6 +184,10 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     done = {(r["id"], r.get("policy_version", ""), r.get("detector_version")) for r in read_results(run_dir)}
     todo = [j for j in jobs if (j.id, j.policy_version, j.detector_version) not in done
             and (j.id, j.policy_version, None) not in done]
+    # episode 0 of every cell, policy and detector first, then episode 1, ...: a run stopped part way
+    # (a paper-scale run spans sessions) leaves every table at about the same n, not some tables full
+    # and others empty
+    todo.sort(key=lambda j: j.episode)  # stable: the plan's order within each episode index
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
                                                    "tables": {s.name: s.table for s in members},
                                                    "primary": {s.name: policy or s.primary_policy for s in members},

@@ -167,3 +167,16 @@ def test_results_written_before_detector_fingerprints_still_count_as_done(tmp_pa
     path.write_text("".join(json.dumps(r) + "\n" for r in records))
     run_suite(str(suite), out=out, resume=True, log_episodes=False)
     assert len(path.read_text().splitlines()) == 1
+
+
+def test_a_run_goes_episode_by_episode_across_cells(tmp_path):
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: []\nbaselines: [static]\n"
+        "cells: [{name: near, scenario: {route: near, hour: 12.0}}, {name: far, scenario: {route: far, hour: 12.0}}]\n"
+        "episodes: {quick: 2, paper: 2}\nmax_steps: 2\nseed: 3\n")
+    out = tmp_path / "run"
+    run_suite(str(suite), out=out, log_episodes=False)
+    order = [json.loads(line)["id"] for line in (out / "results.jsonl").read_text().splitlines()]
+    assert order == ["distance/near/yolov8n-onnx/static/0", "distance/far/yolov8n-onnx/static/0",
+                     "distance/near/yolov8n-onnx/static/1", "distance/far/yolov8n-onnx/static/1"]
