@@ -117,6 +117,18 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
     assert {r["policy_version"] for r in latest.values() if r["policy"] != "static"} == {policy_version(f"dqn:{weights}")} != {old}
 
 
+NEAR = "{name: near, scenario: {route: near, hour: 12.0}}"
+
+
+def _static_suite(tmp_path, detectors="yolov8n-onnx", cells=NEAR, episodes=1, max_steps=3) -> str:
+    """A one-baseline (``static``) suite file: episodes of a few steps, for the runner's bookkeeping."""
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        f"name: distance\ntable: table2-distance\ndetectors: [{detectors}]\npolicies: []\nbaselines: [static]\n"
+        f"cells: [{cells}]\nepisodes: {{quick: {episodes}, paper: {episodes}}}\nmax_steps: {max_steps}\nseed: 3\n")
+    return str(suite)
+
+
 def test_resume_reruns_the_episodes_of_a_retrained_detector(tmp_path):
     import shutil
 
@@ -128,22 +140,18 @@ def test_resume_reruns_the_episodes_of_a_retrained_detector(tmp_path):
     shutil.copy(WEIGHTS_DIR / "yolov8n.onnx", weights)
     register("test-retrained", "detectors.onnx:OnnxDetector", weights=str(weights))
     try:
-        suite = tmp_path / "mini.yaml"
-        suite.write_text(
-            "name: distance\ntable: table2-distance\ndetectors: [test-retrained, yolov8n-onnx]\npolicies: []\nbaselines: [static]\n"
-            "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
-            "episodes: {quick: 1, paper: 1}\nmax_steps: 3\nseed: 3\n")
+        suite = _static_suite(tmp_path, detectors="test-retrained, yolov8n-onnx")
         out = tmp_path / "run"
-        run_suite(str(suite), out=out, log_episodes=False)
+        run_suite(suite, out=out, log_episodes=False)
         old = detector_version("test-retrained")
         assert {r["detector_version"] for r in read_results(out)} == {old, detector_version("yolov8n-onnx")}
-        run_suite(str(suite), out=out, resume=True, log_episodes=False)  # nothing changed: nothing runs
+        run_suite(suite, out=out, resume=True, log_episodes=False)  # nothing changed: nothing runs
         assert len((out / "results.jsonl").read_text().splitlines()) == 2
         model = onnx.load(str(weights))
         model.doc_string = "retrained"  # other bytes, same graph
         onnx.save(model, str(weights))
         assert detector_version("test-retrained") != old
-        run_suite(str(suite), out=out, resume=True, log_episodes=False)
+        run_suite(suite, out=out, resume=True, log_episodes=False)
         lines = (out / "results.jsonl").read_text().splitlines()
         assert len(lines) == 3 and json.loads(lines[-1])["detector"] == "test-retrained"  # only its episode again
         assert {r["detector_version"] for r in read_results(out) if r["detector"] == "test-retrained"} == {
@@ -153,30 +161,22 @@ def test_resume_reruns_the_episodes_of_a_retrained_detector(tmp_path):
 
 
 def test_results_written_before_detector_fingerprints_still_count_as_done(tmp_path):
-    suite = tmp_path / "mini.yaml"
-    suite.write_text(
-        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: []\nbaselines: [static]\n"
-        "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
-        "episodes: {quick: 1, paper: 1}\nmax_steps: 3\nseed: 3\n")
+    suite = _static_suite(tmp_path)
     out = tmp_path / "run"
-    run_suite(str(suite), out=out, log_episodes=False)
+    run_suite(suite, out=out, log_episodes=False)
     path = out / "results.jsonl"
     records = [json.loads(line) for line in path.read_text().splitlines()]
     for r in records:
         del r["detector_version"]
     path.write_text("".join(json.dumps(r) + "\n" for r in records))
-    run_suite(str(suite), out=out, resume=True, log_episodes=False)
+    run_suite(suite, out=out, resume=True, log_episodes=False)
     assert len(path.read_text().splitlines()) == 1
 
 
 def test_a_run_goes_episode_by_episode_across_cells(tmp_path):
-    suite = tmp_path / "mini.yaml"
-    suite.write_text(
-        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: []\nbaselines: [static]\n"
-        "cells: [{name: near, scenario: {route: near, hour: 12.0}}, {name: far, scenario: {route: far, hour: 12.0}}]\n"
-        "episodes: {quick: 2, paper: 2}\nmax_steps: 2\nseed: 3\n")
+    suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", episodes=2, max_steps=2)
     out = tmp_path / "run"
-    run_suite(str(suite), out=out, log_episodes=False)
+    run_suite(suite, out=out, log_episodes=False)
     order = [json.loads(line)["id"] for line in (out / "results.jsonl").read_text().splitlines()]
     assert order == ["distance/near/yolov8n-onnx/static/0", "distance/far/yolov8n-onnx/static/0",
                      "distance/near/yolov8n-onnx/static/1", "distance/far/yolov8n-onnx/static/1"]
