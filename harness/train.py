@@ -13,7 +13,7 @@ import json
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import gymnasium as gym
 import numpy as np
@@ -38,7 +38,12 @@ class DQNConfig:
     target_update_interval: int = 100
     """steps between target network updates"""
     exploration_eps: float = 0.1
-    """constant epsilon of the epsilon-greedy policy"""
+    """epsilon of the epsilon-greedy policy (constant, as in the paper, unless ``exploration_initial_eps`` is set)"""
+    exploration_initial_eps: Optional[float] = None
+    """epsilon at step 0, falling linearly to ``exploration_eps`` over ``exploration_fraction`` of the steps
+    (None: ``exploration_eps`` from the start; the paper gives no schedule)"""
+    exploration_fraction: float = 0.1
+    """share of ``total_timesteps`` over which epsilon falls from ``exploration_initial_eps``"""
     learning_starts: int = 1000
     train_freq: int = 4
     gradient_steps: int = 1
@@ -75,6 +80,10 @@ class DQNConfig:
             raise ValueError(f"gamma: must be in [0, 1], got {self.gamma}")
         if not 0 <= self.exploration_eps <= 1:
             raise ValueError(f"exploration_eps: must be in [0, 1], got {self.exploration_eps}")
+        if self.exploration_initial_eps is not None and not 0 <= self.exploration_initial_eps <= 1:
+            raise ValueError(f"exploration_initial_eps: must be in [0, 1] or null, got {self.exploration_initial_eps}")
+        if not 0 < self.exploration_fraction <= 1:
+            raise ValueError(f"exploration_fraction: must be in (0, 1], got {self.exploration_fraction}")
         # the nested overrides are checked now, not as a TypeError deep inside the first env
         from .env import ScenarioDistribution
         from .reward import RewardConfig
@@ -270,8 +279,9 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
             train_freq=cfg.train_freq,
             gradient_steps=cfg.gradient_steps,
             target_update_interval=cfg.target_update_interval,
-            exploration_fraction=1e-9,  # epsilon is constant from the start (paper: 0.1)
-            exploration_initial_eps=cfg.exploration_eps,
+            # without an initial epsilon, epsilon is constant from the start (paper: 0.1)
+            exploration_fraction=cfg.exploration_fraction if cfg.exploration_initial_eps is not None else 1e-9,
+            exploration_initial_eps=cfg.exploration_eps if cfg.exploration_initial_eps is None else cfg.exploration_initial_eps,
             exploration_final_eps=cfg.exploration_eps,
             policy_kwargs={"net_arch": list(cfg.net_arch)},
             tensorboard_log=str(run / "tb"),

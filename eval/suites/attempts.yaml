@@ -5,7 +5,7 @@ name: attempts
 description: dqn against its variants (epsilon-greedy evaluation, r_thres, extended observation) and servo/oracle; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
-policies: [dqn, 'dqn@eps=0.05', 'dqn-rthres*', 'dqn-extended*', 'dqn-extended@eps=0.05']
+policies: [dqn, 'dqn@eps=0.05', 'dqn-rthres*', 'dqn-extended*', 'dqn-extended@eps=0.05', 'dqn-explore*']
 primary_policy: dqn
 baselines: [servo, oracle]
 cells:

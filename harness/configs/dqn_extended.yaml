@@ -1,4 +1,4 @@
-# Attempt 3 (results/ANALYSIS.md): dqn.yaml on PTZExtended-v0, whose observation adds a
+# Attempt 4 (results/ANALYSIS.md): dqn.yaml on PTZExtended-v0, whose observation adds a
 # detected flag, the zoom (0-1 over its range) and the last action to [s_x, s_y, s_a].
 # Against the failures read from the 3-d state: the same box means different things at
 # different zooms, and "nothing detected" is one point (0, 0, 0) whatever the camera did.

@@ -18,6 +18,22 @@ def test_paper_defaults():
         1e-3, 20_000, 256, 0.995, 100, 0.1, 158_720)
 
 
+def test_an_exploration_schedule_starts_high_and_falls_to_exploration_eps(tmp_path):
+    from stable_baselines3 import DQN
+
+    assert DQNConfig().exploration_initial_eps is None  # the paper's constant epsilon by default
+    cfg = load_config(None, ["total_timesteps=100", "learning_starts=50", "batch_size=32", "checkpoint_every=100", "eval_every=0",
+                             f"out={tmp_path / 'run'}", "scenarios.routes=[near]", "exploration_initial_eps=1.0",
+                             "exploration_fraction=0.5"])
+    model = DQN.load(str(train(cfg, progress=False)), device="cpu")
+    # SB3's schedule takes the share of training left: 1 at the start, 0 at the end
+    assert model.exploration_schedule(1.0) == pytest.approx(1.0)
+    assert model.exploration_schedule(0.75) == pytest.approx(0.55)
+    assert model.exploration_schedule(0.4) == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="exploration_initial_eps"):
+        load_config(None, ["exploration_initial_eps=1.5"])
+
+
 def test_smoke_training_and_resume(tmp_path):
     path = train(_cfg(tmp_path, 200), progress=False)
     assert path.is_file() and (path.parent / "config.yaml").is_file()
