@@ -113,6 +113,24 @@ def test_ablation_configs_are_the_base_plus_one_override():
         assert differ == {"reward", "out"} and cfg["reward"] == {key: False}
 
 
+def test_every_shipped_config_loads_and_differs_from_dqn_only_where_it_says():
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from harness.train import load_config
+
+    base = asdict(load_config("harness/configs/dqn.yaml"))
+    expected = {"dqn_seed1": {"seed"}, "dqn_seed2": {"seed"}, "dqn_day": {"scenarios"}, "dqn_rthres075": {"reward"},
+                "dqn_extended": {"env_id"}, "dqn_explore": {"exploration_initial_eps", "eval_every"},
+                "dqn_no_rcon": {"reward"}, "dqn_no_rpos": {"reward"}, "dqn_no_rthres": {"reward"}}
+    names = sorted(p.stem for p in Path("harness/configs").glob("*.yaml") if p.stem != "dqn")
+    assert names == sorted(expected)  # a new config is added here with what it changes
+    for name in names:
+        cfg = asdict(load_config(f"harness/configs/{name}.yaml"))
+        assert {k for k in base if base[k] != cfg[k]} == expected[name] | {"out"}, name
+        assert cfg["out"] == f"runs/train/{name}"
+
+
 def test_evaluation_env_has_a_world_of_its_own():
     from harness.env import shared_world
     from harness.train import DQNConfig, make_vec_env
