@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 __all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy", "SuccessInfo",
-           "learning_curve", "plot_learning_curve", "machine"]
+           "learning_curve", "greedy_evaluations", "plot_learning_curve", "machine"]
 
 
 @dataclass
@@ -306,8 +306,10 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         eval_cfg = DQNConfig(**{**asdict(cfg), "n_envs": 1})
         eval_env = make_vec_env(eval_cfg, offset=10_000, own_world=True)
         callbacks.append(
+            # one log per segment (SB3 rewrites its evaluations.npz from scratch on every start)
             EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(cfg.eval_every // cfg.n_envs, 1),
-                         log_path=str(run / "eval"), best_model_save_path=str(run / "best"), deterministic=True)
+                         log_path=str(run / "eval" / f"from{record.start:07d}"), best_model_save_path=str(run / "best"),
+                         deterministic=True)
         )
     try:
         model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), progress_bar=progress,
@@ -431,6 +433,29 @@ def learning_curve(run_dir: Path | str, window: int = 50) -> dict[str, np.ndarra
             "r_mean": rolling(r), "success_rate": rolling(success)}
 
 
+def greedy_evaluations(run_dir: Path | str) -> dict[str, np.ndarray] | None:
+    """The greedy evaluations of a run trained with ``eval_every`` (SB3's ``EvalCallback``), all segments.
+
+    An evaluation a killed segment made past the step the next segment resumed from is left out.
+
+    :returns: arrays ``steps``, ``r_mean`` (mean return) and ``success_rate`` per evaluation, and
+        ``episodes`` (per evaluation, the most of any segment), or None for a run without evaluations.
+    """
+    files = sorted((Path(run_dir) / "eval").glob("from*/evaluations.npz"))
+    if not files:
+        return None
+    starts = [int(f.parent.name[4:]) for f in files]
+    steps, r_mean, success, episodes = [], [], [], 0
+    for f, end in zip(files, [*starts[1:], None]):
+        with np.load(f) as ev:
+            episodes = max(episodes, ev["results"].shape[1])
+            for k, t in enumerate(ev["timesteps"]):
+                if end is None or t <= end:
+                    steps.append(int(t)), r_mean.append(float(np.mean(ev["results"][k])))
+                    success.append(float(np.mean(ev["successes"][k])) if "successes" in ev else np.nan)
+    return {"steps": np.array(steps), "r_mean": np.array(r_mean), "success_rate": np.array(success), "episodes": episodes}
+
+
 def plot_learning_curve(run_dir: Path | str | list, out: Path | str | None = None, window: int = 50) -> Path:
     """PNG of episode return and success rate against training steps (rolling mean over ``window`` episodes).
 
@@ -455,11 +480,21 @@ def plot_learning_curve(run_dir: Path | str | list, out: Path | str | None = Non
         ax_r.plot(df["steps"], df["r_mean"], color="tab:blue", label=f"mean of {window}")
         ax_s.plot(df["steps"], df["success_rate"], color="tab:green")
         ax_r.set_title(f"{runs[0].name}: {len(df['r'])} episodes, {int(df['steps'][-1]):,} steps")
+        colours = ["k"]
     else:
+        colours = []
         for run, df in zip(runs, curves):
             line, = ax_r.plot(df["steps"], df["r_mean"], label=f"{run.name} ({int(df['steps'][-1]):,} steps)")
             ax_s.plot(df["steps"], df["success_rate"], color=line.get_color())
+            colours.append(line.get_color())
         ax_r.set_title(f"{len(runs)} trainings, rolling mean of {window} episodes")
+    # the greedy policy, where the run evaluated it: the epsilon-greedy curve above need not rank policies
+    for run, colour in zip(runs, colours):
+        ev = greedy_evaluations(run)
+        if ev is not None:
+            label = f"greedy, {ev['episodes']} episodes" + (f" ({run.name})" if len(runs) > 1 else "")
+            ax_r.plot(ev["steps"], ev["r_mean"], "o--", ms=4, lw=0.8, color=colour, label=label)
+            ax_s.plot(ev["steps"], ev["success_rate"], "o--", ms=4, lw=0.8, color=colour)
     ax_r.set_ylabel("episode return (R_total)" if len(runs) == 1 else "episode return (own training reward)")
     ax_r.legend(loc="upper left", fontsize=8)
     ax_s.set_ylim(-0.02, 1.02)
@@ -485,8 +520,8 @@ def ship_policy(run_dir: Path, name: str, command: str) -> Path:
     for f in ("policy.zip", "config.yaml", "training.json", "learning_curve.png"):
         if (run_dir / f).is_file() or f != "learning_curve.png":
             shutil.copy2(run_dir / f, dest / f)
-    # the learning curve's sources: per-episode Monitor CSVs and the TensorBoard scalars (both small)
-    for folder in ("monitor", "tb"):
+    # the learning curve's sources: per-episode Monitor CSVs, TensorBoard scalars, greedy evaluations (all small)
+    for folder in ("monitor", "tb", "eval"):
         if (run_dir / folder).is_dir():
             shutil.rmtree(dest / folder, ignore_errors=True)
             shutil.copytree(run_dir / folder, dest / folder)

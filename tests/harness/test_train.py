@@ -177,6 +177,22 @@ def test_learning_curve_drops_episodes_a_resumed_run_redid(tmp_path):
         plot_learning_curve([tmp_path, other])
 
 
+def test_greedy_evaluations_span_resumed_segments_and_reach_the_curve(tmp_path):
+    from harness.train import greedy_evaluations, plot_learning_curve
+
+    cfg = replace(_cfg(tmp_path, 100), reward={"max_steps": 10}, eval_every=50, eval_episodes=1)
+    run = tmp_path / "run"
+    assert greedy_evaluations(run) is None
+    train(cfg, progress=False)
+    train(replace(cfg, total_timesteps=150), resume=True, progress=False)
+    assert sorted(p.name for p in (run / "eval").iterdir()) == ["from0000000", "from0000100"]  # the first is not overwritten
+    ev = greedy_evaluations(run)
+    assert ev["steps"].tolist() == [50, 100, 150] and ev["episodes"] == 1
+    assert ((ev["success_rate"] >= 0) & (ev["success_rate"] <= 1)).all() and np.isfinite(ev["r_mean"]).all()
+    png = plot_learning_curve(run, tmp_path / "curve.png", window=2)
+    assert png.stat().st_size > 5_000
+
+
 def test_ship_policy_copies_the_policy_its_curve_and_card(tmp_path, monkeypatch):
     import harness.policies as policies
     from harness.train import ship_policy
