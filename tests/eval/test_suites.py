@@ -74,16 +74,21 @@ def test_oracle_is_a_baseline_of_every_suite_that_does_not_name_its_own():
 
 def test_policy_patterns_expand_to_the_shipped_policies_and_may_match_none(tmp_path):
     p = tmp_path / "s.yaml"
-    p.write_text("name: s\ntable: table4\npolicies: [dqn, 'dqn-no-*', 'dqn-seed*']\n"
+    import fnmatch
+
+    from harness.policies import POLICY_NAMES
+
+    p.write_text("name: s\ntable: table4\npolicies: [dqn, 'dqn-no-*', 'dqn-seed*', 'dqn-not-shipped*']\n"
                  "cells: [{name: near, scenario: {route: near}}]\n"
                  "episodes: {quick: 2, paper: 30}\npolicy_episodes: {'dqn-no-r*': {quick: 0, paper: 5}}\n")
     s = load_suite(str(p))
-    assert s.policies == ["dqn", "dqn-no-rcon", "dqn-no-rpos", "dqn-no-rthres"]  # no seed shipped: the pattern adds none
+    seeds = sorted(fnmatch.filter(POLICY_NAMES, "dqn-seed*"))  # whichever further seeds are shipped
+    assert s.policies == ["dqn", "dqn-no-rcon", "dqn-no-rpos", "dqn-no-rthres", *seeds]  # the last pattern adds none
     assert [s.n_episodes(scale, "dqn-no-rpos") for scale in ("quick", "paper")] == [0, 5]
     assert [s.n_episodes(scale, "dqn") for scale in ("quick", "paper")] == [2, 30]
     from eval.runner import plan_jobs
 
-    assert {j.policy for j in plan_jobs([s], "quick")} == {"dqn", *s.baselines}  # 0 episodes: not planned at all
+    assert {j.policy for j in plan_jobs([s], "quick")} == {"dqn", *seeds, *s.baselines}  # 0 episodes: not planned at all
 
 
 def test_policy_options_are_checked_when_a_suite_loads(tmp_path):
