@@ -42,14 +42,15 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
     from harness.policies import policy_version
 
     jobs = []
-    versions: dict[str, str] = {}
-    det_versions: dict[str, str] = {}
+    # weights fingerprints, hashed once per name (setdefault would hash again for every episode)
+    versions = {pol: policy_version(pol) for suite in suites for pol in ([policy] if policy else suite.policies) + suite.baselines}
+    det_versions = {det: detector_version(det) for suite in suites for det in (detectors or suite.detectors)}
     for suite in suites:
         dets = detectors or suite.detectors
         learned = [policy] if policy else suite.policies
         for ci, cell in enumerate(suite.cells):
             for pol in dict.fromkeys([*learned, *suite.baselines]):  # unique, in order
-                version = versions.setdefault(pol, policy_version(pol))
+                version = versions[pol]
                 for ep in range(suite.n_episodes(scale, pol)):
                     spec = cell_scenario(suite, ci, ep)
                     for det in dets:
@@ -57,7 +58,7 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
                             id=f"{suite.name}/{cell.name}/{det}/{pol}/{ep}", suite=suite.name, cell=cell.name, detector=det,
                             policy=pol, episode=ep, seed=suite.seed * 1000 + ci * 100 + ep, scenario_json=spec.model_dump_json(),
                             max_steps=suite.max_steps, run_id=run_id, policy_version=version,
-                            detector_version=det_versions.setdefault(det, detector_version(det)),
+                            detector_version=det_versions[det],
                             log_dir=str(log_dir) if log_dir and (log_sample is None or ep < log_sample) else None,
                         ))
     return jobs
