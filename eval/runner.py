@@ -83,6 +83,34 @@ def read_results(run_dir: Path | str) -> list[dict]:
     return list(out.values())
 
 
+def _mend_torn_tail(path: Path) -> None:
+    """End the results file on a whole line before appending to it.
+
+    A writer killed mid-line leaves a tail without its newline; the next result appended would
+    be glued onto it, and both would be lost. A tail that is a whole record (killed just before its
+    newline) gets its newline; anything else is cut off (that episode runs again).
+    """
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    if not data or data.endswith(b"\n"):
+        return
+    cut = data.rfind(b"\n") + 1
+    try:
+        json.loads(data[cut:])
+        whole = True
+    except ValueError:
+        whole = False
+    with path.open("r+b") as f:
+        if whole:
+            f.seek(0, os.SEEK_END)
+            f.write(b"\n")
+        else:
+            f.truncate(cut)
+        f.flush()
+        os.fsync(f.fileno())
+
+
 def _append(path: Path, record: dict) -> None:
     with path.open("a") as f:
         f.write(json.dumps(record) + "\n")
@@ -193,6 +221,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
                                                    "tables": {s.name: s.table for s in members},
                                                    "primary": {s.name: policy or s.primary_policy for s in members},
                                                    "jobs": [asdict(j) | {"scenario_json": None} for j in jobs]}, indent=1))
+    _mend_torn_tail(results_path)
     t0 = time.time()
     stream = _local_pool(todo, workers) if executor == "local" else _ray_pool(todo, workers)
     from tqdm import tqdm

@@ -8,7 +8,6 @@ a command runs.
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -67,14 +66,11 @@ def find_blueprint(path: Path) -> Optional[Path]:
 
 
 def _rerun_executable() -> list[str]:
-    """The ``rerun`` CLI of this environment: the script beside this Python, else ``python -m rerun_cli``."""
-    beside = Path(sys.executable).parent / "rerun"
-    if beside.exists():
-        return [str(beside)]
-    found = shutil.which("rerun")
-    if found:
-        return [found]
-    return [sys.executable, "-m", "rerun_cli"]
+    """The ``rerun`` CLI of this environment (see :func:`rerun_binary`), else ``python -m rerun_cli``."""
+    from .screenshot import rerun_binary
+
+    found = rerun_binary()
+    return [str(found)] if found is not None else [sys.executable, "-m", "rerun_cli"]
 
 
 def view_command(files: list[Path], web: bool = False, web_port: int = 9090, grpc_port: Optional[int] = None,

@@ -5,7 +5,8 @@ Entity paths (:data:`ENTITIES`):
 - ``camera/image`` the frame (JPEG, as logged to MCAP), with
   ``camera/image/detections`` (boxes labelled "class 0.87", coloured by
   class) and ``camera/image/ground_truth`` (the target's box, white, and
-  any other object in view, e.g. a decoy, grey);
+  any other object in view, e.g. a decoy, grey; labelled "gt 65%", the
+  target's visible fraction, or "gt decoy", shown on hover);
 - ``metrics/{confidence,r_pos,r_con,reward,reward_unclipped,total_reward}``
   and ``ptz/{pan,tilt,zoom}`` scalars, and ``state`` (three series:
   ``s_x, s_y, s_a``, the policy's observation);
@@ -106,8 +107,11 @@ def default_blueprint() -> Any:
                 rrb.Spatial3DView(origin="world", name="scene"),
             ),
             rrb.Vertical(
+                # y fixed to [0, 1]: the completion bonus (~250, last step) would flatten every trace;
+                # its value is in the actions log and the episode summary
                 rrb.TimeSeriesView(origin="/", name="confidence and reward",
-                                   contents=[E["confidence"], E["r_pos"], E["r_con"], E["reward"]]),
+                                   contents=[E["confidence"], E["r_pos"], E["r_con"], E["reward"]],
+                                   axis_y=rrb.ScalarAxis(range=(-0.02, 1.05), zoom_lock=False)),
                 rrb.TimeSeriesView(origin="state", name="state (s_x, s_y, s_a)"),
                 rrb.TimeSeriesView(origin="/", name="pan and tilt (deg)", contents=[E["pan"], E["tilt"]]),
                 rrb.TimeSeriesView(origin="/", name="zoom", contents=[E["zoom"]]),
@@ -230,7 +234,9 @@ class RerunEpisodeWriter:
         gt_boxes, gt_labels, gt_target = rec.ground_truth()
         r.log(E["ground_truth"], rr.Boxes2D(array=gt_boxes, array_format=rr.Box2DFormat.XYXY, labels=gt_labels,
                                             colors=np.array([_GT_COLOUR if t else _GT_OTHER_COLOUR for t in gt_target], np.uint32),
-                                            show_labels=True))
+                                            # on hover only: drawn, they sit on the detection's label when
+                                            # the boxes coincide (a centred target, the usual case)
+                                            show_labels=False))
 
         # The state is one entity with three series: one log call instead of three (each costs ~40 us).
         r.log(E["state"], rr.Scalars(np.asarray(rec.state, np.float64)))

@@ -9,13 +9,36 @@ failed to draw something, which :func:`screenshot_episode` returns.
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import sys
 import time
 from pathlib import Path
 from typing import Optional, Sequence
 
-__all__ = ["screenshot_episode"]
+__all__ = ["rerun_binary", "screenshot_episode"]
+
+
+def rerun_binary() -> Optional[Path]:
+    """The ``rerun`` viewer executable of this environment, or None.
+
+    Looked for beside this Python (a plain virtual environment), then inside the ``rerun_cli``
+    package (where it sits when the packages live in another environment, as with
+    ``scripts/setup.sh``'s shared dependency environment), then on ``PATH``.
+    """
+    beside = Path(sys.executable).parent / "rerun"
+    if beside.is_file():
+        return beside
+    try:
+        import rerun_cli
+
+        bundled = Path(rerun_cli.__file__).parent / "rerun"
+        if bundled.is_file():
+            return bundled
+    except ImportError:
+        pass
+    found = shutil.which("rerun")
+    return Path(found) if found else None
 
 
 def _free_port() -> int:
@@ -46,9 +69,9 @@ def screenshot_episode(
     os.makedirs(os.environ["XDG_RUNTIME_DIR"], exist_ok=True)
     from rerun.experimental import ViewerClient
 
-    exe = Path(sys.executable).parent / "rerun"
+    exe = rerun_binary()
     viewer = ViewerClient.spawn(headless=True, port=_free_port(), hide_welcome_screen=True,
-                                executable_path=str(exe) if exe.exists() else None)
+                                executable_path=str(exe) if exe is not None else None)
     try:
         if blueprint is not None:
             # Opened first and without navigating: opening it last would leave no recording active.

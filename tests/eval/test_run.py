@@ -173,6 +173,22 @@ def test_results_written_before_detector_fingerprints_still_count_as_done(tmp_pa
     assert len(path.read_text().splitlines()) == 1
 
 
+@pytest.mark.parametrize("torn", ["half", "no_newline"])
+def test_resume_mends_a_torn_last_line_without_losing_a_result(tmp_path, torn):
+    suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", max_steps=2)
+    out = tmp_path / "run"
+    run_suite(suite, out=out, log_episodes=False)
+    path = out / "results.jsonl"
+    lines = path.read_text().splitlines(keepends=True)
+    # the writer killed in the middle of the last line, or just before its newline
+    path.write_text(lines[0] + (lines[1][: len(lines[1]) // 2] if torn == "half" else lines[1].rstrip("\n")))
+    run_suite(suite, out=out, resume=True, log_episodes=False)
+    text = path.read_text()
+    assert text.endswith("\n") and all(json.loads(line) for line in text.splitlines())
+    assert sorted(r["id"] for r in read_results(out)) == sorted(json.loads(line)["id"] for line in lines)
+    assert len(text.splitlines()) == 2
+
+
 def test_a_run_goes_episode_by_episode_across_cells(tmp_path):
     suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", episodes=2, max_steps=2)
     out = tmp_path / "run"

@@ -29,8 +29,9 @@ RUN, EPISODE = "run-test", "ep-0003"
 
 
 def _rerun_cli() -> list[str]:
-    beside = Path(sys.executable).parent / "rerun"
-    return [str(beside)] if beside.exists() else [sys.executable, "-m", "rerun_cli"]
+    from harness.logging.commands import _rerun_executable
+
+    return _rerun_executable()
 
 
 def _log_episode(out_dir: Path, formats=("mcap", "rrd"), steps: int = STEPS, **kwargs) -> tuple[EpisodeLogger, list[tuple]]:
@@ -436,6 +437,19 @@ def test_view_command_line(episode, tmp_path, capsys):
     main(["view", str(paths["rrd"]), "--web", "--print"])
     printed = " ".join(capsys.readouterr().out.split())
     assert "--bind 127.0.0.1" in printed and str(paths["rrd"].name) in printed and printed.endswith("ptz-harness.rbl")
+
+
+def test_screenshot_of_an_episode_from_the_headless_viewer(episode, tmp_path):
+    from PIL import Image
+
+    from harness.cli import main
+
+    _, paths, _ = episode
+    png = tmp_path / "shot.png"
+    main(["view", str(paths["rrd"]), "--screenshot", str(png), "--step", "6"])
+    img = np.asarray(Image.open(png).convert("RGB"), np.float32)
+    assert img.shape == (1080, 1920, 3)
+    assert img.std() > 10  # the viewer drew panels, not a blank window
 
 
 def test_logging_overhead_runs():
