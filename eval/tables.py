@@ -43,6 +43,8 @@ class Stat:
         unit = "%" if pct else ""
         d = 0 if pct else digits
         f = lambda v: f"{v * k:.{d}f}{unit}"  # noqa: E731
+        if self.n == 1:  # one value has no spread and no interval: "[x, x]" would read as certainty
+            return f"{f(self.mean)} (n=1)"
         return f"{f(self.mean)} ± {f(self.std)} [{f(self.lo)}, {f(self.hi)}] (n={self.n})"
 
 
@@ -108,13 +110,20 @@ def diff_ci(a: dict, b: dict, digits: int = 3, pct: bool = False) -> str:
 
     ``a`` and ``b`` map episode index -> value. Episodes with one index share a scenario across
     policies, so where both cover the same episodes the bootstrap resamples them in pairs; otherwise
-    each side is resampled on its own. A ``*`` marks an interval that excludes 0.
+    each side is resampled on its own. A ``*`` marks an interval that excludes 0. With fewer than two
+    pairs (paired) or two episodes on a side (unpaired) there is no interval, only the difference.
     """
     if not a or not b:
         return "–"
+    k, unit, d_ = (100.0, " pp", 0) if pct else (1.0, "", digits)
+    f = lambda v: f"{round(v * k, d_) + 0.0:+.{d_}f}"  # noqa: E731 - "+ 0.0": no "-0.000"
+    paired = set(a) == set(b)
+    if (len(a) < 2) if paired else (min(len(a), len(b)) < 2):
+        delta = float(np.mean(list(a.values())) - np.mean(list(b.values())))
+        return f"{f(delta)}{unit} (no interval: n={len(a)}/{len(b)})"
     rng = np.random.default_rng(0)
     n_resamples = 2000
-    if set(a) == set(b):
+    if paired:
         keys = sorted(a)
         d = np.array([a[k] - b[k] for k in keys], float)
         delta = float(d.mean())
@@ -127,9 +136,7 @@ def diff_ci(a: dict, b: dict, digits: int = 3, pct: bool = False) -> str:
                  - y[rng.integers(len(y), size=(n_resamples, len(y)))].mean(axis=1))
         how = "unpaired"
     lo, hi = np.percentile(boots, [2.5, 97.5])
-    k, unit, d_ = (100.0, " pp", 0) if pct else (1.0, "", digits)
     star = "*" if lo > 0 or hi < 0 else ""
-    f = lambda v: f"{round(v * k, d_) + 0.0:+.{d_}f}"  # noqa: E731 - "+ 0.0": no "-0.000"
     return f"{f(delta)}{unit} [{f(lo)}, {f(hi)}]{star} ({how}, n={len(a)}/{len(b)})"
 
 

@@ -183,6 +183,16 @@ def test_difference_interval_is_paired_by_episode():
     unpaired = diff_ci(a, {9: 0.8, 8: 0.4})
     assert unpaired.startswith("+0.000") and "*" not in unpaired and "unpaired" in unpaired
     assert diff_ci({}, b) == "–"
+    # one pair, or one episode on a side: the difference, never an interval or a star
+    assert diff_ci({0: 0.9}, {0: 0.8}) == "+0.100 (no interval: n=1/1)"
+    assert diff_ci(a, {9: 0.8}) == "-0.200 (no interval: n=4/1)"
+
+
+def test_a_single_episode_has_no_interval():
+    from eval.tables import stat
+
+    assert stat([0.97]).fmt() == "0.970 (n=1)"
+    assert stat([0.5, 0.7]).fmt().startswith("0.600 ± 0.141 [")
 
 
 def test_tables_pool_seeds_and_compare_with_the_baselines():
