@@ -32,6 +32,13 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     lines = [f"# Results of `{meta.get('suite', '?')}` at scale `{meta.get('scale', '?')}`", "",
              f"{len(results)} episodes from `{run_dir}` (`results.jsonl` here). "
              f"Regenerate with `harness tables {out} --out {out}`.", ""]
+    planned = {j["id"] for j in plan_data.get("jobs", [])}
+    finished = planned & {r["id"] for r in results}
+    if planned and len(finished) < len(planned):
+        lines += [f"**A partial run: {len(finished):,} of its {len(planned):,} planned episodes.** Episodes run "
+                  "episode index first, so every table has about the same n (given in every cell); "
+                  f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume "
+                  f"--out {run_dir}` runs the rest.", ""]
     if meta.get("scale") == "quick":
         lines += ["Quick scale: a few episodes per cell (n in every cell), so most intervals are wide and few "
                   "differences are significant; `--scale paper` runs 30 per cell.", ""]

@@ -189,6 +189,20 @@ def test_resume_mends_a_torn_last_line_without_losing_a_result(tmp_path, torn):
     assert len(text.splitlines()) == 2
 
 
+def test_the_report_of_a_partial_run_says_how_much_is_missing(tmp_path):
+    from eval.report import write_report
+
+    suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", max_steps=2)
+    out = tmp_path / "run"
+    run_suite(suite, out=out, log_episodes=False)
+    write_report(out, tmp_path / "full")
+    assert "A partial run" not in (tmp_path / "full" / "README.md").read_text()
+    path = out / "results.jsonl"
+    path.write_text(path.read_text().splitlines(keepends=True)[0])  # as if stopped after one episode
+    readme = (write_report(out, tmp_path / "half") / "README.md").read_text()
+    assert "**A partial run: 1 of its 2 planned episodes.**" in readme and "--resume" in readme
+
+
 def test_a_run_goes_episode_by_episode_across_cells(tmp_path):
     suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", episodes=2, max_steps=2)
     out = tmp_path / "run"
