@@ -39,6 +39,8 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
                   "episode index first, so every table has about the same n (given in every cell); "
                   f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume "
                   f"--out {run_dir}` runs the rest.", ""]
+    for why in plan_data.get("stale_policies", {}).values():
+        lines += [f"**Stale policy:** {why}.", ""]
     if meta.get("scale") == "quick":
         lines += ["Quick scale: a few episodes per cell (n in every cell), so most intervals are wide and few "
                   "differences are significant; `--scale paper` runs 30 per cell.", ""]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -217,7 +218,14 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     # (a paper-scale run spans sessions) leaves every table at about the same n, not some tables full
     # and others empty
     todo.sort(key=lambda j: j.episode)  # stable: the plan's order within each episode index
+    from harness.policies import stale_policy
+
+    # a policy trained against other detector weights than the shipped ones: said here and in the report
+    stale = {p: why for p in sorted({j.policy for j in jobs}) if (why := stale_policy(p))}
+    for why in stale.values():
+        print(f"warning: {why}", file=sys.stderr)
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
+                                                   "stale_policies": stale,
                                                    "tables": {s.name: s.table for s in members},
                                                    "primary": {s.name: policy or s.primary_policy for s in members},
                                                    "jobs": [asdict(j) | {"scenario_json": None} for j in jobs]}, indent=1))

@@ -18,8 +18,9 @@ random action with probability 0.05, seeded per episode), as DQN papers evaluate
 from __future__ import annotations
 
 import difflib
+import json
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Optional, Protocol
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
 __all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "policy_version",
-           "split_policy_options", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
+           "split_policy_options", "stale_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
@@ -319,6 +320,28 @@ def policy_version(name: str) -> str:
     else:
         return ""
     return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
+
+
+def stale_policy(name: str) -> Optional[str]:
+    """Why a shipped policy's results would not be its own detector's, or None.
+
+    A policy learns against the in-loop detector's scores: once that detector's weights change,
+    the policy is stale until retrained. Its card names the weights it trained against
+    (``detector_versions``); a card without them is taken as current.
+    """
+    from detectors.registry import detector_version
+
+    name, _ = split_policy_options(name)
+    card_path = POLICIES_DIR / _SHIPPED[name] / "card.json" if name in _SHIPPED else None
+    if card_path is None or not card_path.is_file():
+        return None
+    card = json.loads(card_path.read_text())
+    trained, det = card.get("detector_versions") or [], card.get("detector", "")
+    now = detector_version(det) if det else ""
+    if not trained or not now or now in trained:
+        return None
+    return (f"{name} was trained against {det} weights {', '.join(trained)}, and the shipped {det} is now {now}: "
+            f"retrain it (scripts/train_policies.sh {_SHIPPED[name]})")
 
 
 def make_policy(name: str, seed: int = 0) -> Policy:

@@ -233,3 +233,31 @@ def test_epsilon_greedy_option_on_a_learned_policy():
     assert first == actions(3)  # seeded per episode: the same episode acts the same
     share = sum(a != best for a in first) / len(first)
     assert 0.3 < share < 0.55  # random half the time, and 1 in 7 of those is the greedy action anyway
+
+
+def test_a_policy_trained_against_other_detector_weights_is_stale(tmp_path, monkeypatch):
+    import json
+    import shutil
+
+    import harness.policies as policies
+    from detectors.registry import WEIGHTS_DIR, _REGISTRY, detector_version, register
+
+    weights = tmp_path / "det.onnx"
+    shutil.copy(WEIGHTS_DIR / "yolov8n.onnx", weights)
+    register("test-in-loop", "detectors.onnx:OnnxDetector", weights=str(weights))
+    try:
+        (tmp_path / "pol").mkdir()
+        card = tmp_path / "pol" / "card.json"
+        monkeypatch.setattr(policies, "POLICIES_DIR", tmp_path)
+        monkeypatch.setitem(policies._SHIPPED, "dqn-test", "pol")
+        card.write_text(json.dumps({"detector": "test-in-loop", "detector_versions": [detector_version("test-in-loop")]}))
+        assert policies.stale_policy("dqn-test") is None and policies.stale_policy("dqn-test@eps=0.05") is None
+        card.write_text(json.dumps({"detector": "test-in-loop", "detector_versions": ["0123456789ab"]}))
+        why = policies.stale_policy("dqn-test")
+        assert "0123456789ab" in why and detector_version("test-in-loop") in why and "train_policies.sh pol" in why
+        card.write_text(json.dumps({"detector": "test-in-loop"}))  # a card that does not say: taken as current
+        assert policies.stale_policy("dqn-test") is None
+        assert policies.stale_policy("servo") is None
+    finally:
+        _REGISTRY.pop("test-in-loop", None)
+
