@@ -20,13 +20,17 @@ __all__ = ["FirstFrameRow", "first_frames", "summary"]
 class FirstFrameRow:
     """One suite cell's first frames, summarised over its episodes.
 
-    :param heights_px: target box height per episode (0 when the target is not in view).
-    :param confidence: detector name -> the target's confidence per episode (the best
-        ``vehicle`` score on a box overlapping the ground-truth box; 0 when none).
+    :param subject: what the camera is aimed at: ``"target"``, or ``"decoy"`` in a cell with
+        ``aim: decoy`` (the false-target suite), where the confidence is the decoy's: how surely
+        the detector takes it for a vehicle.
+    :param heights_px: the subject's box height per episode (0 when it is not in view).
+    :param confidence: detector name -> the subject's confidence per episode (the best
+        ``vehicle`` score on a box overlapping its ground-truth box; 0 when none).
     """
 
     suite: str
     cell: str
+    subject: str = "target"
     heights_px: list[float] = field(default_factory=list)
     area_frac: list[float] = field(default_factory=list)
     confidence: dict[str, list[float]] = field(default_factory=dict)
@@ -58,10 +62,11 @@ def first_frames(suite_name: str, detectors: list[str] | None = None, episodes: 
             if name not in made:
                 made[name] = make_detector(name)
         for i, cell in enumerate(suite.cells):
-            row = FirstFrameRow(suite.name, cell.name, confidence={n: [] for n in names})
+            subject = "decoy" if cell.aim == "decoy" else "target"
+            row = FirstFrameRow(suite.name, cell.name, subject, confidence={n: [] for n in names})
             for ep in range(episodes):
                 frame = world.initialize(cell_scenario(suite, i, ep))
-                t = frame.target
+                t = frame.target if subject == "target" else next((o for o in frame.objects if o.cls == "decoy"), None)
                 h, w = frame.rgb.shape[:2]
                 if t is None:
                     row.heights_px.append(0.0)
@@ -77,11 +82,13 @@ def first_frames(suite_name: str, detectors: list[str] | None = None, episodes: 
 
 
 def summary(row: FirstFrameRow) -> dict:
-    """Median target height and area, share in view, and mean confidence per detector."""
+    """Median subject height and area, share in view, and per detector the mean confidence and the
+    share of episodes with a ``vehicle`` box of 0.5 or more on the subject (for a decoy: taken for a vehicle)."""
     hs = np.array(row.heights_px)
     return {
         "in_view": float(np.mean(hs > 0)),
         "height_median_px": float(np.median(hs)),
         "area_median": float(np.median(row.area_frac)),
         **{f"conf {n}": float(np.mean(c)) for n, c in row.confidence.items()},
+        **{f"vehicle 0.5+ {n}": float(np.mean(np.array(c) >= 0.5)) for n, c in row.confidence.items()},
     }

@@ -373,19 +373,20 @@ def first_frames_cmd(
     detectors: Optional[str] = typer.Option(None, help="comma-separated detectors (default: the suite's)"),
     episodes: int = typer.Option(8, min=1, help="scenarios per cell"),
 ) -> None:
-    """Each suite cell's first frames: target size in pixels and each detector's confidence, camera as placed."""
+    """Each suite cell's first frames: target size in pixels and each detector's confidence, camera as placed
+    (in the false-target suite: the decoy's, and how often it is taken for a vehicle)."""
     from eval.first_frames import first_frames, summary
 
     dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
     rows = first_frames(suite, dets, episodes)
     table = Table(title=f"first frames, {episodes} scenarios a cell (Table 1's 'detector alone': paper 0.65-0.83)")
     keys = list(summary(rows[0]))
-    table.add_column("suite / cell")
+    table.add_column("suite / cell (subject)")
     for k in keys:
         table.add_column(k.replace("_", " "), justify="right")
     for r in rows:
         s = summary(r)
-        table.add_row(f"{r.suite} / {r.cell}", *(f"{s[k]:.3f}" if "area" in k else f"{s[k]:.2f}" for k in keys))
+        table.add_row(f"{r.suite} / {r.cell} ({r.subject})", *(f"{s[k]:.3f}" if "area" in k else f"{s[k]:.2f}" for k in keys))
     Console().print(table)
 
 
