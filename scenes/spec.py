@@ -18,6 +18,7 @@ from .sensor import SensorSpec
 
 __all__ = [
     "VEHICLE_TYPES",
+    "CAR_PAINTS",
     "DECOY_TYPES",
     "ROUTE_KINDS",
     "SPEED_LEVELS_MPS",
@@ -25,6 +26,7 @@ __all__ = [
     "CameraSpec",
     "WeatherSpec",
     "DecoySpec",
+    "car_paint",
     "ScenarioSpec",
     "random_scenario",
 ]
@@ -197,6 +199,20 @@ class ScenarioSpec(_Strict):
         return cls(weather=WeatherSpec.preset(weather), weather_name=weather, **kwargs)
 
 
+#: car paint colours (linear RGB): red, blue, white, black, grey, green, yellow, light blue
+CAR_PAINTS = (
+    (0.75, 0.08, 0.06), (0.05, 0.15, 0.6), (0.85, 0.85, 0.85), (0.08, 0.08, 0.08),
+    (0.5, 0.5, 0.52), (0.1, 0.4, 0.12), (0.9, 0.6, 0.05), (0.3, 0.55, 0.8),
+)
+
+
+def car_paint(rng: np.random.Generator) -> tuple[float, float, float]:
+    """One of :data:`CAR_PAINTS`, with a little noise: the target's colour, and the decoys' (a decoy
+    in a colour no car has would be told apart by its colour alone)."""
+    base = np.array(CAR_PAINTS[int(rng.integers(0, len(CAR_PAINTS)))])
+    return tuple(float(c) for c in np.clip(base + rng.normal(0, 0.04, 3), 0.0, 1.0))
+
+
 def random_scenario(
     rng: np.random.Generator,
     *,
@@ -222,13 +238,7 @@ def random_scenario(
     route = str(rng.choice(list(routes)))
     lo, hi = hours
     hour = float(rng.uniform(lo, hi)) % 24.0
-    hue_pick = rng.integers(0, 8)
-    palette = [
-        (0.75, 0.08, 0.06), (0.05, 0.15, 0.6), (0.85, 0.85, 0.85), (0.08, 0.08, 0.08),
-        (0.5, 0.5, 0.52), (0.1, 0.4, 0.12), (0.9, 0.6, 0.05), (0.3, 0.55, 0.8),
-    ]
-    base = np.array(palette[int(hue_pick)])
-    color = tuple(float(c) for c in np.clip(base + rng.normal(0, 0.04, 3), 0.0, 1.0))
+    color = car_paint(rng)
     decoys: list[DecoySpec] = []
     if rng.random() < decoy_prob:
         other = [r for r in ("near", "medium", "far") if r != route] or ["far"]

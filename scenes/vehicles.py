@@ -17,8 +17,9 @@ triangle, vertices not shared) except the round sides of tyres and rims.
 
 Seven vehicle types (sedan, SUV, pickup, van, bus, truck, sports car) have
 wheels, windows and lights. Two decoys pass for a vehicle from far away but
-not up close: ``cutout`` is a flat printed car side on a framed board with
-stakes, ``block`` is a car-sized painted shape with no wheels or windows.
+not up close: ``cutout`` is a flat printed car side on a board cut to its
+outline, with stakes; ``block`` is a car-sized painted shape with windows and
+wheels painted on. Both wear car paint (see :mod:`scenes.world`).
 """
 
 from __future__ import annotations
@@ -817,38 +818,58 @@ _SEDAN_CABIN = np.array([(-1.52, 0.88), (0.93, 0.88), (0.07, 1.4), (-0.25, 1.445
 
 
 def cutout() -> Model:
-    """A printed car side on a thin framed board, held up by two stakes.
+    """A printed car side on a thin board cut to the car's outline, held up by two stakes.
 
     The board is thin along the model's y axis and its print is on the +y
     face, which faces the camera mast when the model stands on a road (see
-    :mod:`scenes.world`). From afar it is a car-coloured shape with dark
-    wheels; up close it is flat, framed by a light board and has stakes.
+    :mod:`scenes.world`). From afar it is a car: a body in car paint, dark
+    windows and dark wheels standing on the road. Up close it is flat, has a
+    light rim where the board shows round the print, printed hubcaps, no
+    lights, and stakes behind it.
     """
-    m = Model("cutout", length=5.2, width=0.1, height=1.9, is_decoy=True)
+    m = Model("cutout", length=4.68, width=0.1, height=1.56, is_decoy=True)
     front = -0.006  # the board's printed face; each printed layer stands 15 mm proud of the one below
-    m.add("board", _Prism(np.array([(-2.6, 0.3), (2.6, 0.3), (2.6, 1.9), (-2.6, 1.9)]), -0.03, front, 0.006).mesh())
-    lift = np.array([0.0, 0.36])
+    lift = np.array([0.0, 0.08])  # the printed tyres stand on the road
+    wheels = ((1.36, 0.31), (-1.34, 0.31))
+
+    def board(poly) -> None:
+        m.add("board", _Prism(_inset(_ccw(np.asarray(poly) + lift), -0.03), -0.03, front, 0.006).mesh())
 
     def print_on(role: Role, poly, level: int) -> None:
         m.add(role, _Prism(np.asarray(poly) + lift, front, front + 0.015 * level).mesh())
 
+    board(_SEDAN_SIDE)
+    board(_SEDAN_CABIN)
+    for x, z in wheels:
+        board(_disc(x, z, 0.36))
     print_on("body", _SEDAN_SIDE, 1)
     print_on("body", _SEDAN_CABIN, 1)
     for w in _Prism(_SEDAN_CABIN, -0.8, 0.8).windows(0.06, 0.93, cuts=((-0.3, 0.09),)):
         print_on("print_dark", w, 2)
-    for x in (1.36, -1.34):
-        print_on("print_dark", _disc(x, 0.31, 0.36), 2)  # arch shadow and tyre
-        print_on("board", _disc(x, 0.31, 0.19), 3)  # printed hubcap
+    for x, z in wheels:
+        print_on("print_dark", _disc(x, z, 0.36), 2)  # arch shadow and tyre
+        print_on("board", _disc(x, z, 0.19), 3)  # printed hubcap
     for x in (1.9, -1.9):
-        m.add("stake", _chamfered_box((x, -0.04, 0.65), (0.04, 0.01, 0.65), 0.006))
+        m.add("stake", _chamfered_box((x, -0.04, 0.45), (0.04, 0.01, 0.45), 0.006))
     return m
 
 
 def block() -> Model:
-    """A car-sized painted shape with no wheels, windows or lights, its edges lightly bevelled."""
-    m = Model("block", length=4.5, width=1.8, height=1.45, is_decoy=True)
-    m.add("body", _Prism(np.array([(-2.25, 0.0), (2.25, 0.0), (2.25, 0.9), (-2.25, 0.9)]), -0.9, 0.9, 0.06).mesh())
-    m.add("body", _Prism(np.array([(-1.5, 0.86), (0.9, 0.86), (0.9, 1.45), (-1.5, 1.45)]), -0.82, 0.82, 0.05, 0.08).mesh())
+    """A car-sized painted shape: windows and wheels painted on flat sides, no arches, glass or lights.
+
+    From afar its outline, paint and dark patches are a car's; up close it is
+    a matte box with bevelled edges and nothing standing proud of it.
+    """
+    m = Model("block", length=4.5, width=1.81, height=1.45, is_decoy=True)  # the paint stands 4 mm proud
+    lower = _Prism(np.array([(-2.25, 0.0), (2.25, 0.0), (2.25, 0.9), (-2.25, 0.9)]), -0.9, 0.9, 0.06)
+    upper = _Prism(np.array([(-1.5, 0.86), (0.9, 0.86), (0.9, 1.45), (-1.5, 1.45)]), -0.82, 0.82, 0.05, 0.08)
+    m.add("body", lower.mesh())
+    m.add("body", upper.mesh())
+    for sign in (1, -1):
+        for w in upper.windows(0.07, 0.95, 1.38, cuts=((-0.35, 0.1),)):
+            m.add("print_dark", upper.side_panel(w, sign, out=0.004))
+        for x in (1.45, -1.45):
+            m.add("print_dark", lower.side_panel(_disc(x, 0.34, 0.34), sign, out=0.004))  # painted wheels
     return m
 
 

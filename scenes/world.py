@@ -27,7 +27,7 @@ from .routes import ROAD_HALF_LENGTH_M, Route, route_for
 from .sensor import apply_sensor
 from .shadows import contact_shadow_mask, ground_shade, ground_shadow_mask, hull_vertices, model_to_world
 from .sky import sky_faces
-from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, ScenarioSpec
+from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, ScenarioSpec, car_paint
 from .vehicles import Model, build_model
 from .errors import UserError
 
@@ -292,9 +292,9 @@ class World:
                 raise ValueError(f"decoys: at most {_DECOY_POOL} decoys of kind {d.kind!r} per scenario")
             used[d.kind] = k + 1
             inst = self._instances[d.kind][k]
-            col = np.clip(np.array([0.7, 0.12, 0.1]) + rng.normal(0, 0.08, 3), 0, 1)
+            paint = car_paint(rng)
             for m in inst.body_materials:
-                m.set_base_color([*col, 1.0])
+                m.set_base_color([*paint, 1.0])
             self._active.append((inst, Route([[ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m]]), False))
         snow = spec.weather.precipitation_kind == "snow" and spec.weather.precipitation > 0
         self._static.set_surface(spec.weather.wetness / 100.0, snow=snow)

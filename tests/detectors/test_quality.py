@@ -15,14 +15,23 @@ WIDE = CameraSpec(base_hfov_deg=60.0, zoom_max=16.0)
 SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn-onnx", "frcnn.onnx")) if (WEIGHTS_DIR / w).is_file()]
 
 
+def _iou(a, b) -> float:
+    w, h = min(a[2], b[2]) - max(a[0], b[0]), min(a[3], b[3]) - max(a[1], b[1])
+    inter = max(w, 0.0) * max(h, 0.0)
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
 def _vehicle_conf(det, frame):
+    """The target's confidence: the best vehicle box matching its ground-truth box (IoU 0.3 or more).
+
+    A box that merely overlaps would count a false positive spanning half the frame (SSDlite's failure
+    on sky and dark views, measured on its own by ``background_false_positives``) as the target's.
+    """
     d = det.detect(frame.rgb).of_class(VEHICLE)
     t = frame.target
     if t is None or len(d) == 0:
         return 0.0
-    x0, y0, x1, y1 = t.box
-    ok = [(min(b[2], x1) - max(b[0], x0)) > 0 and (min(b[3], y1) - max(b[1], y0)) > 0 for b in d.boxes]
-    return float(max([s for s, k in zip(d.scores, ok) if k], default=0.0))
+    return float(max([s for b, s in zip(d.boxes, d.scores) if _iou(b, t.box) >= 0.3], default=0.0))
 
 
 @pytest.fixture(scope="module")

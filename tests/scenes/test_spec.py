@@ -89,3 +89,13 @@ def test_zoom_area_factor_matches_one_zoom_in():
         ptz.apply(PTZCommand.ZOOM_IN, ptz.action_duration())
         assert cam.zoom_area_factor(zoom) == pytest.approx((ptz.state.zoom / zoom) ** 2)
     assert cam.zoom_area_factor(1.0) > cam.zoom_area_factor(4.0) > 1.0
+
+
+def test_car_paint_is_one_of_the_car_colours():
+    from scenes.spec import CAR_PAINTS, car_paint
+
+    rng = np.random.default_rng(0)
+    colours = [np.array(car_paint(rng)) for _ in range(200)]
+    nearest = [min(range(len(CAR_PAINTS)), key=lambda i: np.abs(c - CAR_PAINTS[i]).max()) for c in colours]
+    assert all(np.abs(c - CAR_PAINTS[i]).max() < 0.2 for c, i in zip(colours, nearest))
+    assert len(set(nearest)) == len(CAR_PAINTS)  # every colour comes up

@@ -87,18 +87,32 @@ def test_decoys_have_no_wheels_windows_or_lights(name):
     assert not {"tire", "rim", "glass", "head", "tail"} & set(m.meshes())
 
 
-def test_block_is_only_painted_body():
-    assert set(build_model("block").meshes()) == {"body"}
+def test_block_is_painted_body_with_nothing_standing_proud():
+    m = build_model("block")
+    meshes = m.meshes()
+    assert set(meshes) == {"body", "print_dark"}  # windows and wheels are paint, not parts
+    body_y = np.abs(meshes["body"][0][:, 1]).max()
+    assert np.abs(meshes["print_dark"][0][:, 1]).max() <= body_y + 0.005
+    # painted on both sides: the camera sees one or the other
+    assert meshes["print_dark"][0][:, 1].min() < 0 < meshes["print_dark"][0][:, 1].max()
 
 
-def test_cutout_is_a_thin_board_printed_on_its_front():
+def test_cutout_is_a_thin_board_cut_to_its_print():
     m = build_model("cutout")
     meshes = m.meshes()
     y = np.concatenate([mesh[0][:, 1] for mesh in meshes.values()])
     assert m.width <= 0.1 and y.max() - y.min() <= 0.1
-    # the board panel is the widest board piece; the smaller ones are printed hubcaps
-    panel = max((v for role, (v, _, _) in m.pieces if role == "board"), key=lambda v: np.ptp(v[:, 0]))
+    boards = [v for role, (v, _, _) in m.pieces if role == "board"]
+    face = max(v[:, 1].max() for v in boards if v[:, 1].min() < -0.02)  # the backing board's printed face
+    backing = [v for v in boards if v[:, 1].max() <= face + 1e-4]
+    hubcaps = [v for v in boards if v[:, 1].max() > face + 1e-4]
+    assert len(hubcaps) == 2
     for role, (v, _, _) in m.pieces:  # the print lies on the +y face only
-        if role in ("body", "print_dark") or (role == "board" and v is not panel):
-            assert v[:, 1].min() >= panel[:, 1].max() - 1e-4, role
-    assert meshes["stake"][0][:, 1].max() <= panel[:, 1].min() + 1e-4  # stakes behind the board
+        if role in ("body", "print_dark") or any(v is h for h in hubcaps):
+            assert v[:, 1].min() >= face - 1e-4, role
+    assert meshes["stake"][0][:, 1].max() <= min(v[:, 1].min() for v in backing) + 0.03  # stakes behind the board
+    # the board hugs the print (no light frame round it that would give it away from afar)
+    board_x = np.concatenate([v[:, 0] for v in backing])
+    print_x = meshes["body"][0][:, 0]
+    assert board_x.max() - print_x.max() < 0.05 and print_x.min() - board_x.min() < 0.05
+    assert meshes["print_dark"][0][:, 2].min() < 0.1  # the printed tyres stand on the road
