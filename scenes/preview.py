@@ -29,7 +29,7 @@ def _draw_boxes(img: np.ndarray, frame) -> np.ndarray:
     out = img.copy()
     for o in frame.objects:
         x0, y0, x1, y1 = (int(v) for v in o.box)
-        color = (0, 255, 0) if o.cls == "vehicle" else (255, 80, 0)
+        color = (0, 255, 0) if o.cls == "vehicle" else (0, 140, 255)  # BGR: green, orange
         cv2.rectangle(out, (x0, y0), (x1 - 1, y1 - 1), color, 1)
     return out
 
