@@ -12,7 +12,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = ["EpisodeJob", "run_episode", "decoy_vehicle_score", "conditions_of", "HOLD_STEPS"]
+__all__ = ["EpisodeJob", "run_episode", "decoy_vehicle_score", "judge_decoy", "conditions_of", "HOLD_STEPS"]
 
 #: "detector + policy" confidence is the mean over the episode's last HOLD_STEPS steps
 HOLD_STEPS = 20
@@ -161,12 +161,23 @@ def run_episode(job: EpisodeJob) -> dict:
     }
     if any(d is not None for d in decoy):
         trace = [None if d is None else round(d, 4) for d in decoy]
-        seen = [d if d is not None else 0.0 for d in trace]
-        last = seen[-HOLD_STEPS:]
-        judged = bool(max(last) < DECOY_SCORE)
-        when = None
-        if judged:  # first step after which the decoy is never again taken for a vehicle
-            above = [i for i, d in enumerate(seen) if d >= DECOY_SCORE]
-            when = (above[-1] + 1) if above else 0
-        result.update(decoy_trace=trace, mistaken_at_start=bool(seen[0] >= DECOY_SCORE), judged_false=judged, judged_false_step=when)
+        result.update(decoy_trace=trace, **judge_decoy(trace))
     return result
+
+
+def judge_decoy(trace: list) -> dict:
+    """Table 3's verdict from a decoy's per-step ``vehicle`` score (None: the decoy out of view).
+
+    Judged false: the decoy is in view in the last ``HOLD_STEPS`` steps and no ``vehicle`` box of
+    ``DECOY_SCORE`` or more lies on it there. A camera that has looked away from the decoy has not
+    judged it. ``judged_false_step``: the first step after which it is never again taken for a vehicle.
+    """
+    seen = [d if d is not None else 0.0 for d in trace]
+    in_view = any(d is not None for d in trace[-HOLD_STEPS:])
+    judged = in_view and max(seen[-HOLD_STEPS:]) < DECOY_SCORE
+    when = None
+    if judged:
+        above = [i for i, d in enumerate(seen) if d >= DECOY_SCORE]
+        when = (above[-1] + 1) if above else 0
+    return {"mistaken_at_start": bool(seen[0] >= DECOY_SCORE), "judged_false": bool(judged),
+            "judged_false_step": when, "decoy_in_view_at_end": in_view}

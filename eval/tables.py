@@ -341,7 +341,7 @@ def table3(results, suite: str = "false-target", primary: str | None = None) -> 
     main = _primary(pols, primary)
     who = main or "learned policy"
     header = ["false target"] + [f"{p}: judged false" for p in pols] + [f"{who}: taken for a vehicle at the start", f"{who}: judged false at step (median)", "paper"]
-    t = Table("table3", "Table 3: false targets (judged false = no vehicle box of 0.5+ on the decoy in the last 20 steps)", header)
+    t = Table("table3", "Table 3: false targets (judged false = the decoy in view and no vehicle box of 0.5+ on it in the last 20 steps)", header)
     short = []
     for cell in _cells(res, suite):
         row = [cell]

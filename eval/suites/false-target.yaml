@@ -1,6 +1,6 @@
 # Table 3 and Figure 8: the camera starts on a decoy at the far end; the real
 # vehicle is parked out of view. Judged false: in the last 20 steps no
-# 'vehicle' detection of 0.5 or more overlaps the decoy.
+# 'vehicle' detection of 0.5 or more overlaps the decoy, which is still in view.
 name: false-target
 description: Two kinds of decoy at the far end; judged false or not, and when (Table 3, Figure 8)
 table: table3

@@ -101,3 +101,15 @@ def test_policy_options_are_checked_when_a_suite_loads(tmp_path):
     bad.write_text("name: bad\ntable: table4\npolicies: ['dqn@epsilon=0.05']\ncells: [{name: near, scenario: {route: near}}]\n")
     with pytest.raises(SuiteError, match="unknown option"):
         load_suite(str(bad))
+
+
+def test_a_decoy_is_judged_false_only_while_in_view():
+    from eval.episode import HOLD_STEPS, judge_decoy
+
+    looked_closer = [0.8, 0.7] + [0.1] * HOLD_STEPS  # taken for a vehicle, then not, still in view
+    assert judge_decoy(looked_closer) == {"mistaken_at_start": True, "judged_false": True, "judged_false_step": 2,
+                                          "decoy_in_view_at_end": True}
+    looked_away = [0.8] + [None] * HOLD_STEPS  # the camera turned away: nothing was judged
+    assert judge_decoy(looked_away)["judged_false"] is False and not judge_decoy(looked_away)["decoy_in_view_at_end"]
+    still_fooled = [0.3] + [0.1] * HOLD_STEPS + [0.6]
+    assert judge_decoy(still_fooled)["judged_false"] is False and not judge_decoy(still_fooled)["mistaken_at_start"]
