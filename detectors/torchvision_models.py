@@ -236,10 +236,27 @@ def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, 
             o = self.m(list(x))[0]
             return o["boxes"], o["scores"], o["labels"]
 
-    dummy = torch.rand(1, 3, *hw)
-    torch.onnx.export(Wrapper(model), (dummy,), str(out), opset_version=17, input_names=["images"],
-                      output_names=["boxes", "scores", "labels"], dynamo=False)
-    return out
+    import onnxruntime as ort
+
+    # The trace keeps shapes that depend on what the model found in the example input: from some
+    # examples Faster R-CNN's graph fails on most other inputs (a Reshape in its box head). So each
+    # traced graph must run on other inputs before it is kept; a graph whose RPN keeps no proposal
+    # on an input fails there too, which the adapter handles ("{0,-1}"), and is not a bad trace.
+    checks = [torch.rand(1, 3, *hw, generator=torch.Generator().manual_seed(100 + k)).numpy() for k in range(6)]
+    for seed in range(8):
+        dummy = torch.rand(1, 3, *hw, generator=torch.Generator().manual_seed(seed))
+        torch.onnx.export(Wrapper(model), (dummy,), str(out), opset_version=17, input_names=["images"],
+                          output_names=["boxes", "scores", "labels"], dynamo=False)
+        session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
+        bad = 0
+        for x in checks:
+            try:
+                session.run(None, {"images": x})
+            except Exception as e:  # noqa: BLE001 - sorted just below
+                bad += "{0,-1}" not in str(e)
+        if not bad:
+            return out
+    raise RuntimeError(f"no {arch} ONNX graph traced from 8 examples ran on other inputs")
 
 
 def save_compact(weights: Path | str, out: Path | str) -> Path:
