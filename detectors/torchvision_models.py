@@ -20,8 +20,8 @@ import numpy as np
 from .base import CLASS_NAMES, Detections, Detector, DetectorError, resolve_device
 from .yolo import check_weights
 
-__all__ = ["build_model", "transfer_backbone", "TorchvisionDetector", "train_torchvision", "export_torchvision_onnx",
-           "read_state", "save_compact"]
+__all__ = ["build_model", "transfer_backbone", "floor_ssd_negatives", "TorchvisionDetector", "train_torchvision",
+           "export_torchvision_onnx", "read_state", "save_compact"]
 
 ARCHS = ("ssdlite", "frcnn")
 
@@ -49,6 +49,48 @@ def build_model(arch: str):
         model.rpn.anchor_generator = AnchorGenerator(((16, 32, 64, 128, 256),) * 3, ((0.25, 0.5, 1.0),) * 3)
         return model
     raise DetectorError(f"unknown torchvision architecture {arch!r}; known: {', '.join(ARCHS)}")
+
+
+def floor_ssd_negatives(model, min_negatives: int):
+    """Give every training image at least ``min_negatives`` hard negatives in an SSD's classification loss.
+
+    torchvision's SSD keeps, per image, the ``3 x (matched anchors)`` hardest background anchors
+    and drops the rest, so an image with no object adds nothing to the loss and one with a single
+    far vehicle adds about three. Nothing then teaches the model that a sky, a wall or a dark frame
+    is not a car: SSDlite put a 0.5+ `vehicle` box on 40% of background-only views. This keeps
+    torchvision's loss and adds, for each image short of the floor, its next-hardest negatives up
+    to ``min_negatives``, normalised as torchvision normalises (by the batch's matched anchors).
+
+    :param model: a torchvision ``SSD`` (patched in place; returned).
+    :param min_negatives: the floor; 0 leaves torchvision's rule alone.
+    """
+    import types
+
+    import torch
+    import torch.nn.functional as F
+    from torchvision.models.detection.ssd import SSD
+
+    if min_negatives <= 0:
+        return model
+
+    def compute_loss(self, targets, head_outputs, anchors, matched_idxs):
+        losses = SSD.compute_loss(self, targets, head_outputs, anchors, matched_idxs)
+        cls_logits = head_outputs["cls_logits"]
+        cls_targets = torch.zeros(cls_logits.shape[:2], dtype=torch.int64, device=cls_logits.device)
+        for i, (t, m) in enumerate(zip(targets, matched_idxs)):
+            fg = m >= 0
+            cls_targets[i, fg] = t["labels"][m[fg]]
+        cls_loss = F.cross_entropy(cls_logits.flatten(0, 1), cls_targets.flatten(), reduction="none").view(cls_targets.shape)
+        foreground = cls_targets > 0
+        taken = self.neg_to_pos_ratio * foreground.sum(1, keepdim=True)  # what torchvision already counted
+        rank = cls_loss.masked_fill(foreground, -float("inf")).argsort(1, descending=True).argsort(1)
+        extra = (rank >= taken) & (rank < min_negatives)
+        n = max(1, int(foreground.sum()))
+        losses["classification"] = losses["classification"] + cls_loss[extra].sum() / n
+        return losses
+
+    model.compute_loss = types.MethodType(compute_loss, model)
+    return model
 
 
 def transfer_backbone(model, weights: Path | str) -> int:
@@ -177,6 +219,8 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
     if cfg.backbone_from and not cfg.init:
         n = transfer_backbone(model, cfg.backbone_from)
         print(f"backbone: copied {n} tensors from {cfg.backbone_from}")
+    if cfg.name == "ssdlite":
+        floor_ssd_negatives(model, cfg.min_negatives)
     device = torch.device(cfg.device)
     model.to(device)
     ds = _CocoDataset(data, "train", flip=True)

@@ -53,6 +53,9 @@ class TrainConfig:
     """yolov8n only: "iou" (ultralytics' task-aligned targets) or "peak" (each object's best anchor towards 1)"""
     backbone_from: str = ""
     """frcnn only: start the MobileNetV3 backbone from these SSDlite weights (the project's own)"""
+    min_negatives: int = 32
+    """ssdlite only: hard negatives per image at least (torchvision takes 3 per matched anchor, so an image
+    without objects taught nothing); 0 keeps torchvision's rule, which the cards before this field used"""
 
 
 def _dataset_size(data: Path) -> dict:
@@ -68,6 +71,10 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         raise DetectorError(f"cannot train {cfg.name!r}; trainable: {', '.join(TRAINABLE)}")
     if cfg.backbone_from and cfg.name != "frcnn":
         raise DetectorError("--backbone-from applies to frcnn only (it takes SSDlite's MobileNetV3 backbone)")
+    if cfg.name != "ssdlite":
+        cfg = replace(cfg, min_negatives=0)  # the floor is an SSD loss term; the card records what applied
+    if cfg.min_negatives < 0:
+        raise DetectorError(f"--min-negatives must be 0 or more, not {cfg.min_negatives}")
     if cfg.score_target != "iou" and cfg.name != "yolov8n":
         raise DetectorError("--score-target applies to yolov8n only (the torchvision models score classes directly)")
     from .yolo_train import SCORE_TARGETS

@@ -235,13 +235,20 @@ def detectors_train(
     backbone_from: Optional[Path] = typer.Option(None, help="frcnn: start the backbone from these SSDlite weights"),
     score_target: str = typer.Option("iou", help="yolov8n: iou (ultralytics' targets) or peak (best anchor towards 1)"),
     device: str = typer.Option("cpu", help="train on cpu, cuda or auto (CUDA where PyTorch sees a GPU)"),
+    min_negatives: Optional[int] = typer.Option(None, help="ssdlite: hard negatives per image at least (default 32; 0: torchvision's 3 per matched anchor)"),
 ) -> None:
     """Train a detector with progress and checkpoints; validate (mAP@0.5), plot, export ONNX, ship."""
+    from detectors.base import DetectorError
     from detectors.train import TrainConfig, train_detector
+
+    if min_negatives is not None and name != "ssdlite":
+        raise DetectorError(f"--min-negatives applies to ssdlite only (an SSD loss term), not {name}")
+    extra = {} if min_negatives is None else {"min_negatives": min_negatives}
 
     cfg = TrainConfig(name=name, data=str(data), epochs=epochs, batch=batch, imgsz=imgsz, lr=lr, seed=seed,
                       out=str(out), install=install, resume=resume, init=str(init) if init else "",
-                      backbone_from=str(backbone_from) if backbone_from else "", score_target=score_target, device=device)
+                      backbone_from=str(backbone_from) if backbone_from else "", score_target=score_target, device=device,
+                      **extra)
     card = train_detector(cfg, command="harness " + " ".join(sys.argv[1:]))
     Console().print(f"{name}: val mAP@0.5 vehicle {card['val_map50_vehicle']:.3f}, decoy {card['val_map50_decoy']:.3f}; "
                     f"trained in {card['train_seconds'] / 60:.1f} min")

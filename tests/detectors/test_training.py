@@ -158,3 +158,39 @@ def test_training_device_is_checked(tmp_path):
     if not torch.cuda.is_available():
         with pytest.raises(DetectorError, match="no CUDA GPU"):
             train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), device="cuda"))
+
+
+def _ssd_losses(model, targets):
+    import torch
+
+    torch.manual_seed(0)
+    images = [torch.rand(3, 240, 320) for _ in targets]
+    return model(images, targets)
+
+
+def test_ssd_negative_floor_teaches_on_images_without_objects():
+    import torch
+
+    from detectors.torchvision_models import floor_ssd_negatives
+
+    model = build_model("ssdlite").train()
+    empty = {"boxes": torch.zeros((0, 4)), "labels": torch.zeros((0,), dtype=torch.int64)}
+    busy = {"boxes": torch.tensor([[10.0 + 30 * i, 20.0, 60.0 + 30 * i, 120.0] for i in range(8)]),
+            "labels": torch.ones(8, dtype=torch.int64)}
+    plain_empty = _ssd_losses(model, [empty, empty])["classification"]  # two images: batch norm needs more than one
+    plain_busy = _ssd_losses(model, [busy, busy])["classification"]
+    floor_ssd_negatives(model, 32)
+    # torchvision's SSD takes 3 negatives per matched anchor: none at all from an empty image
+    assert float(plain_empty.detach()) == 0.0 and float(_ssd_losses(model, [empty, empty])["classification"].detach()) > 0.0
+    # eight boxes match far more than 32 / 3 anchors, so the floor adds nothing there
+    assert torch.isclose(_ssd_losses(model, [busy, busy])["classification"], plain_busy)
+
+
+def test_min_negatives_is_checked(tmp_path):
+    from harness.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["detectors", "train", "yolov8n", "--data", str(tmp_path), "--min-negatives", "8"])
+    assert e.value.code == 2
+    with pytest.raises(DetectorError, match="--min-negatives must be 0 or more"):
+        train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), min_negatives=-1, install=False))
