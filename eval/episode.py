@@ -38,6 +38,8 @@ class EpisodeJob:
     """the learned policy's weights fingerprint (:func:`harness.policies.policy_version`); "" for a baseline"""
     detector_version: str = ""
     """the detector's weights fingerprint (:func:`detectors.registry.detector_version`)"""
+    aim: str = "target"
+    """where the cell's camera starts: ``target``, ``decoy`` (the oracle then inspects the decoy) or ``away``"""
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -58,14 +60,16 @@ def _env(detector: str, max_steps: int):
     return env
 
 
-def _policy(name: str, seed: int, camera):
-    from harness.policies import ServoPolicy, make_policy
+def _policy(name: str, seed: int, camera, aim: str = "target"):
+    from harness.policies import OraclePolicy, ServoPolicy, make_policy
 
     if name not in _POLICIES:
         _POLICIES[name] = make_policy(name, seed=seed)
     p = _POLICIES[name]
     if isinstance(p, ServoPolicy) and p.camera != camera:  # its dead zones follow the scenario's camera
         p = _POLICIES[name] = type(p)(camera, a_e=p.a_e, G=p.G, margin=p.margin)
+    if isinstance(p, OraclePolicy):  # a camera started on a decoy: the oracle inspects it (Table 3's upper bound)
+        p.follow = "decoy" if aim == "decoy" else "target"
     p.reset(seed)
     return p
 
@@ -108,7 +112,7 @@ def run_episode(job: EpisodeJob) -> dict:
     t0 = time.time()
     env = _env(job.detector, job.max_steps)
     spec = ScenarioSpec.model_validate_json(job.scenario_json)
-    policy = _policy(job.policy, job.seed, spec.camera)
+    policy = _policy(job.policy, job.seed, spec.camera, job.aim)
     obs, info = env.reset(seed=job.seed, options={"scenario": spec})
     logger = None
     if job.log_dir:

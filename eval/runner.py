@@ -59,7 +59,7 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
                             id=f"{suite.name}/{cell.name}/{det}/{pol}/{ep}", suite=suite.name, cell=cell.name, detector=det,
                             policy=pol, episode=ep, seed=suite.seed * 1000 + ci * 100 + ep, scenario_json=spec.model_dump_json(),
                             max_steps=suite.max_steps, run_id=run_id, policy_version=version,
-                            detector_version=det_versions[det],
+                            detector_version=det_versions[det], aim=cell.aim,
                             log_dir=str(log_dir) if log_dir and (log_sample is None or ep < log_sample) else None,
                         ))
     return jobs

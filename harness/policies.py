@@ -9,6 +9,8 @@ A policy maps the env's observation (and info) to an action. The baselines:
   ``a_e``; zoom out when nothing is detected;
 * ``oracle``: the same controller steering by the ground-truth target box
   (privileged information): the upper bound a learned policy is read against.
+  Where the camera starts on a decoy (Table 3) it inspects the decoy instead
+  (``follow="decoy"``): perfect inspection, the upper bound of judging it.
 
 ``dqn`` loads an SB3 DQN checkpoint (the shipped default, or ``dqn:PATH``). A learned
 policy's name takes options after ``@``: ``dqn@eps=0.05`` acts epsilon-greedily (a
@@ -149,17 +151,25 @@ class OraclePolicy(ServoPolicy):
     row that did not raise the confidence above the best seen: one step's
     sensor noise is no reason to give up. A learned policy is read against it.
 
+    With ``follow="decoy"`` it steers by the ground-truth box of the decoy in view
+    (the largest, if several) in the same way, and widens the view when none is:
+    the upper bound of inspecting a false target closely enough to judge it.
+
     :param success_conf: the success rule's confidence threshold.
     :param patience: zoom-ins past ``a_e`` in a row without a new best confidence before it holds.
+    :param follow: ``target`` or ``decoy``: whose ground-truth box it steers by.
     """
 
     name = "oracle"
 
     def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6,
-                 success_conf: float = 0.9, patience: int = 2):
+                 success_conf: float = 0.9, patience: int = 2, follow: str = "target"):
         super().__init__(camera, a_e, G, margin)
+        if follow not in ("target", "decoy"):
+            raise PolicyError(f"the oracle follows the target or a decoy, not {follow!r}")
         self.success_conf = success_conf
         self.patience = patience
+        self.follow = follow
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
@@ -179,9 +189,15 @@ class OraclePolicy(ServoPolicy):
             self._fruitless = 0 if conf > self._best_conf else self._fruitless + 1
         self._best_conf = max(self._best_conf, conf)
         self._zoomed_past_a_e = False
-        box = info.get("gt_box")
-        if box is None:  # out of view: turn towards where the target is
-            return self._turn_towards(info)
+        if self.follow == "decoy":
+            decoys = [o for o in info.get("gt_objects", []) if o["cls"] == "decoy"]
+            box = max(decoys, key=lambda o: o["pixels"])["box"] if decoys else None
+            if box is None:  # no decoy in view: widen the view to find it again
+                return int(PTZCommand.ZOOM_OUT if zoom > cam.zoom_min else PTZCommand.STAY)
+        else:
+            box = info.get("gt_box")
+            if box is None:  # out of view: turn towards where the target is
+                return self._turn_towards(info)
         x0, y0, x1, y1 = (float(v) for v in box)
         w, h = cam.width, cam.height
         s_x, s_y = ((x0 + x1) / 2 - w / 2) / (w / 2), ((y0 + y1) / 2 - h / 2) / (h / 2)

@@ -1,4 +1,5 @@
-# Table 3 and Figure 8: the camera starts on a decoy at the far end; the real
+# Table 3 and Figure 8: the camera starts on a decoy at the far end (the oracle inspects it by its
+# ground-truth box: the upper bound of judging it); the real
 # vehicle is parked out of view. Judged false: in the last 20 steps no
 # 'vehicle' detection of 0.5 or more overlaps the decoy, which is still in view.
 name: false-target

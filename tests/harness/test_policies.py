@@ -176,6 +176,46 @@ def test_oracle_keeps_a_driving_target_in_view():
     assert info["zoom"] > 1.0  # and it zoomed in on it
 
 
+def test_oracle_follows_a_decoy_when_told_to():
+    """Table 3's upper bound: started on a decoy, the oracle centres and zooms in on the decoy's true box."""
+    from eval.suite import cell_scenario, load_suite
+    from harness.env import PTZEnv
+    from harness.policies import OraclePolicy
+
+    suite = load_suite("false-target")
+    spec = cell_scenario(suite, 0, 0)
+    env = PTZEnv(detector=_ConstantDetector(0.95), reward={"success_steps": 10**6})
+    policy = OraclePolicy(spec.camera, follow="decoy")
+    obs, info = env.reset(seed=0, options={"scenario": spec})
+
+    def decoy_box(info):
+        return next(o["box"] for o in info["gt_objects"] if o["cls"] == "decoy")
+
+    first = decoy_box(info)
+    for _ in range(40):
+        obs, _, _, _, info = env.step(policy.act(obs, info))
+    x0, y0, x1, y1 = decoy_box(info)
+    cam = spec.camera
+    assert abs((x0 + x1) / 2 - cam.width / 2) <= policy.dead_zone[0] * cam.width / 2
+    assert (x1 - x0) * (y1 - y0) > 4 * (first[2] - first[0]) * (first[3] - first[1])  # zoomed in on it
+    assert info["gt_box"] is None  # the real vehicle, parked out of view, never mattered
+    with pytest.raises(PolicyError, match="follows the target or a decoy"):
+        OraclePolicy(follow="car")
+
+
+def test_the_runner_tells_the_oracle_to_inspect_a_decoy_the_camera_starts_on():
+    from eval.episode import _policy
+    from eval.runner import plan_jobs
+    from eval.suite import load_suite
+
+    jobs = plan_jobs([load_suite("false-target"), load_suite("distance")], "quick")
+    assert {j.aim for j in jobs if j.suite == "false-target"} == {"decoy"}
+    assert {j.aim for j in jobs if j.suite == "distance"} == {"target"}
+    camera = CameraSpec()
+    assert _policy("oracle", 0, camera, "decoy").follow == "decoy"
+    assert _policy("oracle", 0, camera, "target").follow == "target"
+
+
 def test_a_policy_trained_on_the_extended_env_runs_on_ptz_v0(tmp_path):
     """DQNPolicy rebuilds PTZExtended-v0's features from PTZ-v0's observation and info, step for step."""
     from stable_baselines3 import DQN
