@@ -265,11 +265,9 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
     return weights
 
 
-def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, int] = (240, 320)) -> Path:
-    """Export to ONNX with outputs ``boxes, scores, labels`` (the ONNX adapter's torchvision layout)."""
+def _onnx_wrapper(model):
+    """The model as the exported graph runs it: a 1-image batch in, ``boxes, scores, labels`` out."""
     import torch
-
-    model = _load(arch, weights)
 
     class Wrapper(torch.nn.Module):
         def __init__(self, m):
@@ -280,27 +278,67 @@ def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, 
             o = self.m(list(x))[0]
             return o["boxes"], o["scores"], o["labels"]
 
-    import onnxruntime as ort
+    return Wrapper(model)
 
-    # The trace keeps shapes that depend on what the model found in the example input: from some
-    # examples Faster R-CNN's graph fails on most other inputs (a Reshape in its box head). So each
-    # traced graph must run on other inputs before it is kept; a graph whose RPN keeps no proposal
-    # on an input fails there too, which the adapter handles ("{0,-1}"), and is not a bad trace.
-    checks = [torch.rand(1, 3, *hw, generator=torch.Generator().manual_seed(100 + k)).numpy() for k in range(6)]
-    for seed in range(8):
-        dummy = torch.rand(1, 3, *hw, generator=torch.Generator().manual_seed(seed))
-        torch.onnx.export(Wrapper(model), (dummy,), str(out), opset_version=17, input_names=["images"],
+
+def _rpn_proposals(model, x) -> int:
+    """How many proposals Faster R-CNN's RPN keeps on ``x`` (a 1-image batch); SSD has no RPN: -1."""
+    import torch
+
+    if not hasattr(model, "rpn"):
+        return -1
+    with torch.no_grad():
+        images, _ = model.transform(list(x))
+        proposals, _ = model.rpn(images, model.backbone(images.tensors))
+    return len(proposals[0])
+
+
+def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, int] = (240, 320)) -> Path:
+    """Export to ONNX with outputs ``boxes, scores, labels`` (the ONNX adapter's torchvision layout).
+
+    The graph is a trace, and a trace keeps only the Python branches its example took. torchvision's
+    box decoding reshapes the box head's output to ``(proposals, classes, 4)`` only ``if box_sum > 0``:
+    traced from an input on which the RPN kept no proposal, the graph keeps the 2-d ``(N, 12)``
+    tensor, fails on most frames (``/m/roi_heads/Reshape_2``, input ``{N,11}``) and, where ``11 N``
+    happens to divide by 4, returns wrong boxes. So Faster R-CNN is traced from an input with
+    proposals, and every graph is checked against the PyTorch model on other inputs before it is kept.
+    """
+    import onnxruntime as ort
+    import torch
+
+    model = _load(arch, weights)
+
+    def noise(seed):
+        return torch.rand(1, 3, *hw, generator=torch.Generator().manual_seed(seed))
+
+    wrapper = _onnx_wrapper(model).eval()
+    examples = [x for x in map(noise, range(32)) if _rpn_proposals(model, x) != 0][:4]
+    checks = [noise(100 + k) for k in range(8)]
+    with torch.no_grad():
+        expected = [wrapper(x) for x in checks]
+    for dummy in examples:
+        torch.onnx.export(wrapper, (dummy,), str(out), opset_version=17, input_names=["images"],
                           output_names=["boxes", "scores", "labels"], dynamo=False)
-        session = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
-        bad = 0
-        for x in checks:
-            try:
-                session.run(None, {"images": x})
-            except Exception as e:  # noqa: BLE001 - sorted just below
-                bad += "{0,-1}" not in str(e)
-        if not bad:
+        wrapper.eval()  # the export restores the wrapper's mode, which is the model's too
+        options = ort.SessionOptions()
+        options.log_severity_level = 3  # the expected empty-proposal failures below are not worth a log line
+        session = ort.InferenceSession(str(out), options, providers=["CPUExecutionProvider"])
+        if all(_same_outputs(session, x, want, _rpn_proposals(model, x) == 0) for x, want in zip(checks, expected)):
             return out
-    raise RuntimeError(f"no {arch} ONNX graph traced from 8 examples ran on other inputs")
+    raise RuntimeError(f"no {arch} ONNX graph traced from {len(examples)} examples matched PyTorch on other inputs")
+
+
+def _same_outputs(session, x, want, no_proposals: bool) -> bool:
+    """The ONNX graph gives the PyTorch model's boxes, scores and labels on ``x``.
+
+    On an input where the RPN keeps no proposal a good graph cannot run (ONNX Runtime will not
+    reshape the empty tensor, ``{0,-1}``; the adapter reads that as "nothing detected"): that counts as a match.
+    """
+    try:
+        got = session.run(None, {"images": x.numpy()})
+    except Exception as e:  # noqa: BLE001 - onnxruntime raises its own, untyped, errors
+        return no_proposals and "{0,-1}" in str(e)
+    return all(g.shape == tuple(w.shape) and np.allclose(g, w.numpy(), atol=1e-2) for g, w in zip(got, want))
 
 
 def save_compact(weights: Path | str, out: Path | str) -> Path:

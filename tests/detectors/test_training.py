@@ -194,3 +194,30 @@ def test_min_negatives_is_checked(tmp_path):
     assert e.value.code == 2
     with pytest.raises(DetectorError, match="--min-negatives must be 0 or more"):
         train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), min_negatives=-1, install=False))
+
+
+@pytest.mark.skipif(not (WEIGHTS_DIR / "frcnn.pt").is_file(), reason="Faster R-CNN weights not shipped")
+def test_frcnn_is_traced_from_an_input_with_proposals(tmp_path):
+    """A trace from an input on which the RPN keeps no proposal bakes in a 2-d box tensor; the export check catches it."""
+    import onnxruntime as ort
+    import torch
+
+    from detectors.torchvision_models import _load, _onnx_wrapper, _rpn_proposals, _same_outputs
+
+    model = _load("frcnn", WEIGHTS_DIR / "frcnn.pt")
+    noise = [torch.rand(1, 3, 240, 320, generator=torch.Generator().manual_seed(k)) for k in range(16)]
+    counts = [_rpn_proposals(model, x) for x in noise]
+    empty, x = noise[counts.index(0)], noise[next(i for i, n in enumerate(counts) if n % 4)]  # 11 n not a multiple of 4
+    wrapper = _onnx_wrapper(model).eval()
+    with torch.no_grad():
+        want = wrapper(x)
+    sessions = {}
+    for name, example in (("bad", empty), ("good", x)):
+        torch.onnx.export(wrapper, (example,), str(tmp_path / f"{name}.onnx"), opset_version=17, input_names=["images"],
+                          dynamo=False)
+        wrapper.eval()
+        sessions[name] = ort.InferenceSession(str(tmp_path / f"{name}.onnx"), providers=["CPUExecutionProvider"])
+    with pytest.raises(Exception, match="Reshape"):  # the 2-d (n, 12) box tensor, sliced to (n, 11), reshaped to (-1, 4)
+        sessions["bad"].run(None, {"images": x.numpy()})
+    assert not _same_outputs(sessions["bad"], x, want, no_proposals=False)
+    assert _same_outputs(sessions["good"], x, want, no_proposals=False)
