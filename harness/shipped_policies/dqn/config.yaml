@@ -5,6 +5,8 @@ batch_size: 256
 gamma: 0.995
 target_update_interval: 100
 exploration_eps: 0.1
+exploration_initial_eps: null
+exploration_fraction: 0.1
 learning_starts: 1000
 train_freq: 4
 gradient_steps: 1
