@@ -11,6 +11,7 @@ to the shared class ids.
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from pathlib import Path
@@ -312,7 +313,7 @@ def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, 
         return torch.rand(1, 3, *hw, generator=torch.Generator().manual_seed(seed))
 
     wrapper = _onnx_wrapper(model).eval()
-    examples = [x for x in map(noise, range(32)) if _rpn_proposals(model, x) != 0][:4]
+    examples = list(itertools.islice((x for x in map(noise, range(32)) if _rpn_proposals(model, x) != 0), 4))
     checks = [noise(100 + k) for k in range(8)]
     with torch.no_grad():
         expected = [wrapper(x) for x in checks]
