@@ -317,6 +317,7 @@ def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, 
     checks = [noise(100 + k) for k in range(8)]
     with torch.no_grad():
         expected = [wrapper(x) for x in checks]
+    no_proposals = [_rpn_proposals(model, x) == 0 for x in checks]
     for dummy in examples:
         torch.onnx.export(wrapper, (dummy,), str(out), opset_version=17, input_names=["images"],
                           output_names=["boxes", "scores", "labels"], dynamo=False)
@@ -326,8 +327,8 @@ def export_torchvision_onnx(arch: str, weights: Path, out: Path, hw: tuple[int, 
         session = ort.InferenceSession(str(out), options, providers=["CPUExecutionProvider"])
         # SSD has no such branch, and where its scores tie exactly (a barely trained head) ONNX Runtime's
         # NMS keeps other boxes than torchvision's: its graph need only run
-        if all(_same_outputs(session, x, want, _rpn_proposals(model, x) == 0, compare=hasattr(model, "rpn"))
-               for x, want in zip(checks, expected)):
+        if all(_same_outputs(session, x, want, none, compare=hasattr(model, "rpn"))
+               for x, want, none in zip(checks, expected, no_proposals)):
             return out
     raise RuntimeError(f"no {arch} ONNX graph traced from {len(examples)} examples matched PyTorch on other inputs")
 
