@@ -42,6 +42,9 @@ def test_same_seed_same_episode(env):
     assert all(np.array_equal(x, y) for x, y in zip(a, b))
     c = roll(6)
     assert not all(np.array_equal(x, y) for x, y in zip(a, c))
+    # an episode after another one (as in a suite's worker, which reuses its env) is the same as the first
+    d = roll(5)
+    assert all(np.array_equal(x, y) for x, y in zip(a, d))
 
 
 def test_info_carries_every_step(env):
