@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Train and ship the policies the suites name, one after another, each at the paper's
-# budget (158,720 steps, two worker processes; about 75 min each on 2 CPU cores):
+# budget (158,720 steps, two worker processes; about 2 h each on 2 CPU cores):
 #   dqn dqn_seed1 dqn_seed2 dqn_no_rthres dqn_no_rpos dqn_no_rcon dqn_day
 # or the names given as arguments. Resumable across machines:
 #   - a policy already shipped at its config's full budget, against the shipped detector weights, is
