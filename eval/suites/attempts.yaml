@@ -5,7 +5,7 @@
 # and 4) trained against the YOLOv8n weights before decoys v2 and are left out until retrained;
 # their results are in results/ANALYSIS.md.
 name: attempts
-description: dqn against its variants (epsilon-greedy evaluation, r_thres, extended observation) and servo/oracle; R_total and success per scene
+description: dqn against its variants (the paper read literally, an evaluation epsilon, an exploration schedule) and servo/oracle; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
 policies: [dqn, 'dqn@eps=0.05', 'dqn-literal', 'dqn-explore*']
