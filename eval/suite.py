@@ -228,10 +228,7 @@ def cell_scenario(suite: SuiteSpec, cell_index: int, episode: int):
         pan += rng.uniform(-0.2, 0.2) * hfov / 2
         spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
     elif cell.aim == "away":
-        from scenes.routes import route_for
+        from scenes.routes import aim_away
 
-        x, y, _ = route_for(spec).pose(0.0)
-        pan, tilt = look_at_angles(eye, [x, y, 0.8])
-        pan += rng.choice([-1, 1]) * rng.uniform(0.6, 0.9) * hfov  # target just outside the view
-        spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
+        spec = aim_away(spec, rng)
     return spec

@@ -12,16 +12,18 @@ from typing import Any, Optional
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from pydantic import ConfigDict
+from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass as validated_dataclass
 
 from detectors.base import VEHICLE, Detections, Detector
 from scenes.camera import PTZCommand
+from scenes.routes import aim_away
 from scenes.spec import CameraSpec, ScenarioSpec, random_scenario
 
 from .reward import RewardConfig, comprf, completion_bonus
 
-__all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "extended_observation", "EXTENDED_OBS_DIM", "shared_world",
+__all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "extended_observation", "EXTENDED_OBS_DIM", "PTZSearchEnv",
+           "search_observation", "SEARCH_OBS_DIM", "shared_world",
            "state_from_detections", "ACTION_NAMES"]
 
 ACTION_NAMES = tuple(c.name.lower() for c in PTZCommand)
@@ -54,12 +56,18 @@ class ScenarioDistribution:
     initial_zoom: float = 1.0
     aim_offset_frac: float = 0.5
     """random aim offset as a fraction of half the field of view (0 centres the target)"""
+    away_prob: float = Field(0.0, ge=0.0, le=1.0)
+    """chance that the camera starts aimed just past the target instead (:func:`scenes.routes.aim_away`:
+    the ablation's "target lost" start); 0 draws nothing more, so a distribution without it samples as before"""
 
     def sample(self, rng: np.random.Generator, camera: CameraSpec) -> ScenarioSpec:
-        return random_scenario(
+        spec = random_scenario(
             rng, hours=self.hours, weathers=self.weathers, routes=self.routes, speed_levels=self.speed_levels,
             decoy_prob=self.decoy_prob, camera=camera, initial_zoom=self.initial_zoom, aim_offset_frac=self.aim_offset_frac,
         )
+        if self.away_prob > 0 and rng.random() < self.away_prob:
+            spec = aim_away(spec, rng)
+        return spec
 
 
 def state_from_detections(dets: Detections, width: int, height: int, G: float) -> tuple[np.ndarray, float, bool, np.ndarray | None]:
@@ -187,6 +195,8 @@ class PTZEnv(gym.Env):
         self.total_reward = 0.0
         self.frame = self.world.initialize(spec)
         self._world_state = self.world.snapshot()
+        ptz = self.world.ptz.state
+        self._start_pan_tilt = (ptz.pan_deg, ptz.tilt_deg)
         obs, info = self._observe()
         return self._obs(obs, None), info
 
@@ -243,6 +253,7 @@ class PTZEnv(gym.Env):
             "tilt": ptz.tilt_deg,
             "zoom": ptz.zoom,
             "zoom_frac": self._zoom_frac(),
+            **self._turned(),
             "time_s": frame.time_s,
             "gt_box": None if target is None else np.asarray(target.box, np.float32),
             "gt_visible": 0.0 if target is None else target.visible_fraction,
@@ -254,6 +265,11 @@ class PTZEnv(gym.Env):
             "target_xyz": self.world.target_position(),
         }
         return state, info
+
+    def _turned(self) -> dict[str, float]:
+        """How far the camera has panned and tilted since the episode began (what its own encoders report)."""
+        ptz = self.world.ptz.state
+        return {"pan_from_start": ptz.pan_deg - self._start_pan_tilt[0], "tilt_from_start": ptz.tilt_deg - self._start_pan_tilt[1]}
 
     def _zoom_frac(self) -> float:
         """Zoom as a fraction of the episode's camera's range: 0 at the widest, 1 at the longest."""
@@ -302,3 +318,46 @@ class PTZExtendedEnv(PTZEnv):
 
     def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
         return extended_observation(super()._obs(state, action), self._zoom_frac(), action)
+
+
+#: length of ``PTZSearch-v0``'s observation: ``PTZExtended-v0``'s plus the pan and tilt turned since the episode began
+SEARCH_OBS_DIM = EXTENDED_OBS_DIM + 2
+#: the turned pan and tilt are divided by these and clipped to [-1, 1]: two and a bit fields of view at zoom 1
+SEARCH_SCALE_DEG = (30.0, 30.0)
+
+
+def search_observation(obs: np.ndarray, info: dict, last_action: Optional[int]) -> np.ndarray:
+    """``PTZSearch-v0``'s observation from ``PTZ-v0``'s and its info.
+
+    ``[s_x, s_y, s_a, detected, zoom, one-hot last action, pan turned, tilt turned]``: the camera's
+    own pan and tilt since the episode began (positive: left, up), over :data:`SEARCH_SCALE_DEG`.
+
+    :param obs: the 3-d ``PTZ-v0`` observation.
+    :param info: the env's info for that observation (``zoom_frac``, ``pan_from_start``, ``tilt_from_start``).
+    :param last_action: the action that led here; ``None`` right after ``reset``.
+    """
+    turned = np.clip([info["pan_from_start"] / SEARCH_SCALE_DEG[0], info["tilt_from_start"] / SEARCH_SCALE_DEG[1]], -1.0, 1.0)
+    return np.concatenate([extended_observation(obs, info["zoom_frac"], last_action), turned]).astype(np.float32)
+
+
+class PTZSearchEnv(PTZEnv):
+    """``PTZExtended-v0`` plus how far the camera has turned since the episode began: enough to search.
+
+    Registered as ``PTZSearch-v0``. With ``PTZ-v0``'s state a lost target is the single point
+    ``(0, 0, 0)``, so a deterministic policy does the same thing until it sees the target again
+    and finds one on its side only; with the last action and the pan turned so far, it can
+    sweep one way and come back. :class:`harness.policies.DQNPolicy` builds the same features
+    from ``PTZ-v0``'s observation and info, so its policies run in every suite.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        base, n = self.observation_space, len(PTZCommand)
+        self.observation_space = spaces.Box(
+            low=np.concatenate([base.low, np.zeros(2 + n, np.float32), -np.ones(2, np.float32)]),
+            high=np.concatenate([base.high, np.ones(2 + n, np.float32), np.ones(2, np.float32)]),
+            dtype=np.float32,
+        )
+
+    def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
+        return search_observation(super()._obs(state, action), {"zoom_frac": self._zoom_frac(), **self._turned()}, action)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .env import ACTION_NAMES, EXTENDED_OBS_DIM, extended_observation
+from .env import ACTION_NAMES, EXTENDED_OBS_DIM, SEARCH_OBS_DIM, extended_observation, search_observation
 
 __all__ = ["q_values", "greedy_actions", "plot_action_map"]
 
@@ -21,14 +21,19 @@ def q_values(model, states: np.ndarray) -> np.ndarray:
     """The Q-network's values, one row of 7 per row of ``states``.
 
     :param model: an SB3 DQN.
-    :param states: rows of ``[s_x, s_y, s_a]``; for a policy trained on ``PTZExtended-v0`` they
-        are extended as on the first step of an episode (widest zoom, no last action).
+    :param states: rows of ``[s_x, s_y, s_a]``; for a policy trained on ``PTZExtended-v0`` or
+        ``PTZSearch-v0`` they are extended as on the first step of an episode (widest zoom, no
+        last action, not yet turned).
     """
     import torch
 
     states = np.asarray(states, np.float32)
-    if model.observation_space.shape[0] == EXTENDED_OBS_DIM and states.shape[1] == 3:
+    dim = model.observation_space.shape[0]
+    if states.shape[1] == 3 and dim == EXTENDED_OBS_DIM:
         states = np.stack([extended_observation(s, 0.0, None) for s in states])
+    elif states.shape[1] == 3 and dim == SEARCH_OBS_DIM:
+        first = {"zoom_frac": 0.0, "pan_from_start": 0.0, "tilt_from_start": 0.0}
+        states = np.stack([search_observation(s, first, None) for s in states])
     with torch.no_grad():
         return model.q_net(torch.as_tensor(states)).cpu().numpy()
 
@@ -73,7 +78,7 @@ def plot_action_map(model, out: Path | str, title: str = "", G: float = 1 / 0.03
     ax2.set_title("s_a = 1 (expected size)")
     cbar = fig.colorbar(mesh, ax=[ax1, ax2], ticks=range(len(ACTION_NAMES)), fraction=0.04)
     cbar.ax.set_yticklabels(ACTION_NAMES)
-    extended = model.observation_space.shape[0] == EXTENDED_OBS_DIM
+    extended = model.observation_space.shape[0] in (EXTENDED_OBS_DIM, SEARCH_OBS_DIM)
     fig.suptitle((title + ": " if title else "") + f"greedy action; nothing detected -> {ACTION_NAMES[int(empty[0])]} "
                  f"(Q gap {float(gap[0]):.2f})" + ("; extended state at the widest zoom, no last action" if extended else ""),
                  fontsize=10)

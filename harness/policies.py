@@ -228,10 +228,10 @@ class OraclePolicy(ServoPolicy):
 class DQNPolicy:
     """A trained SB3 DQN, acting greedily.
 
-    A policy trained on ``PTZExtended-v0`` (its observation space is
-    :data:`harness.env.EXTENDED_OBS_DIM` long) is given the same extended features, built
-    from ``PTZ-v0``'s observation, ``info["zoom_frac"]`` and the action it took last, so
-    every suite runs it on the same ``PTZ-v0`` episodes as the rest.
+    A policy trained on ``PTZExtended-v0`` or ``PTZSearch-v0`` (told apart by the length of its
+    observation: :data:`harness.env.EXTENDED_OBS_DIM`, :data:`harness.env.SEARCH_OBS_DIM`) is
+    given the same features, built from ``PTZ-v0``'s observation, its info and the action it
+    took last, so every suite runs it on the same ``PTZ-v0`` episodes as the rest.
 
     :param path: a ``policy.zip`` or a folder holding one.
     :param name: the name results carry.
@@ -252,10 +252,13 @@ class DQNPolicy:
             raise PolicyError(f"could not load policy {p}: {e}") from e
         self.name = name
         self.path = p
-        from .env import EXTENDED_OBS_DIM, extended_observation
+        from .env import EXTENDED_OBS_DIM, SEARCH_OBS_DIM, extended_observation, search_observation
 
-        self.extended = self.model.observation_space.shape == (EXTENDED_OBS_DIM,)
-        self._extend = extended_observation
+        dim = self.model.observation_space.shape[0]
+        #: the observation it was trained on, rebuilt from PTZ-v0's: None, or the function that builds it
+        self._features = {EXTENDED_OBS_DIM: lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last),
+                          SEARCH_OBS_DIM: search_observation}.get(dim)
+        self.extended = self._features is not None
         self._last_action: int | None = None
         self.eps = eps
         self.rng = np.random.default_rng(0)
@@ -267,8 +270,8 @@ class DQNPolicy:
 
     def act(self, obs, info) -> int:
         obs = np.asarray(obs, np.float32)
-        if self.extended and obs.shape != (self.model.observation_space.shape[0],):
-            obs = self._extend(obs, info["zoom_frac"], self._last_action)
+        if self._features is not None and obs.shape != self.model.observation_space.shape:
+            obs = self._features(obs, info, self._last_action)
         action, _ = self.model.predict(obs, deterministic=True)
         if self.eps > 0 and self.rng.random() < self.eps:
             action = self.rng.integers(self.model.action_space.n)

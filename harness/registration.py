@@ -9,6 +9,7 @@ __all__ = ["register_envs", "ENV_IDS"]
 ENV_IDS = {
     "PTZ-v0": "harness.env:PTZEnv",
     "PTZExtended-v0": "harness.env:PTZExtendedEnv",
+    "PTZSearch-v0": "harness.env:PTZSearchEnv",
     "PTZRemote-v0": "harness.remote:PTZRemoteEnv",
 }
 

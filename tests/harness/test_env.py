@@ -100,10 +100,38 @@ def test_nothing_detected_state_is_zero():
     assert state[2] == pytest.approx(64 * 36 / (320 * 240) / 0.03)
 
 
-def test_extended_variant_is_opt_in():
-    e = gym.make("PTZExtended-v0")
-    obs, _ = e.reset(seed=0)
-    assert obs.shape == (12,) and e.observation_space.contains(obs)
+def test_extended_variants_are_opt_in():
+    for env_id, dim in (("PTZExtended-v0", 12), ("PTZSearch-v0", 14)):
+        e = gym.make(env_id)
+        obs, info = e.reset(seed=0)
+        assert obs.shape == (dim,) and e.observation_space.contains(obs)
+        assert info["pan_from_start"] == info["tilt_from_start"] == 0.0
+
+
+def test_a_distribution_can_start_the_camera_aimed_past_its_target():
+    import math
+
+    from harness.env import ScenarioDistribution
+    from scenes.camera import look_at_angles
+    from scenes.routes import route_for
+    from scenes.spec import CameraSpec
+
+    cam = CameraSpec()
+    plain = ScenarioDistribution(routes=("near", "medium"))
+    assert plain.sample(np.random.default_rng(3), cam) == ScenarioDistribution(routes=("near", "medium"), away_prob=0.0).sample(
+        np.random.default_rng(3), cam)
+    assert plain.sample(np.random.default_rng(3), cam).initial_pan_deg is None  # aimed at the target, as before
+    sides = []
+    for seed in range(8):
+        spec = ScenarioDistribution(routes=("near", "medium"), away_prob=1.0).sample(np.random.default_rng(seed), cam)
+        x, y, _ = route_for(spec).pose(0.0)
+        pan, _ = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [x, y, 0.8])
+        off = (spec.initial_pan_deg - pan) / cam.base_hfov_deg
+        assert 0.6 <= abs(off) <= 0.9
+        sides.append(math.copysign(1, off))
+    assert set(sides) == {-1, 1}  # either side: the first frame cannot say which way to look
+    with pytest.raises(Exception, match="away_prob"):
+        ScenarioDistribution(away_prob=1.5)
 
 
 def test_unknown_detector_and_bad_action():

@@ -216,26 +216,35 @@ def test_the_runner_tells_the_oracle_to_inspect_a_decoy_the_camera_starts_on():
     assert _policy("oracle", 0, camera, "target").follow == "target"
 
 
-def test_a_policy_trained_on_the_extended_env_runs_on_ptz_v0(tmp_path):
-    """DQNPolicy rebuilds PTZExtended-v0's features from PTZ-v0's observation and info, step for step."""
+@pytest.mark.parametrize("variant", ["extended", "search"])
+def test_a_policy_trained_on_an_extended_env_runs_on_ptz_v0(tmp_path, variant):
+    """DQNPolicy rebuilds PTZExtended-v0's and PTZSearch-v0's features from PTZ-v0's observation and info, step for step."""
     from stable_baselines3 import DQN
 
-    from harness.env import PTZEnv, PTZExtendedEnv, extended_observation
+    from harness.env import PTZEnv, PTZExtendedEnv, PTZSearchEnv, extended_observation, search_observation
     from harness.inspect_policy import q_values
     from harness.policies import DQNPolicy
     from scenes.spec import ScenarioSpec
 
+    env_cls, features = {
+        "extended": (PTZExtendedEnv, lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last)),
+        "search": (PTZSearchEnv, search_observation),
+    }[variant]
     spec = ScenarioSpec(route="near", hour=12.0, aim_offset_frac=0.5)
-    ext, base = PTZExtendedEnv(detector=_ConstantDetector(0.8)), PTZEnv(detector=_ConstantDetector(0.8))
+    ext, base = env_cls(detector=_ConstantDetector(0.8)), PTZEnv(detector=_ConstantDetector(0.8))
     obs_e, _ = ext.reset(seed=0, options={"scenario": spec})
     obs_b, info = base.reset(seed=0, options={"scenario": spec})
+    assert ext.observation_space.contains(obs_e)
     last = None
-    for a in [4, 4, 0, 6, 5]:  # zoom in twice, pan, stay, zoom out: zoom and last action both change
-        np.testing.assert_allclose(extended_observation(obs_b, info["zoom_frac"], last), obs_e, atol=1e-6)
+    for a in [4, 4, 0, 6, 5, 2]:  # zoom in twice, pan, stay, zoom out, tilt: zoom, turn and last action all change
+        np.testing.assert_allclose(features(obs_b, info, last), obs_e, atol=1e-6)
         obs_e = ext.step(a)[0]
         obs_b, _, _, _, info = base.step(a)
         last = a
     assert 0.0 < info["zoom_frac"] < 1.0
+    assert info["pan_from_start"] < 0 < info["tilt_from_start"]  # turned right (pan falls), then up
+    if variant == "search":
+        np.testing.assert_allclose(obs_e[-2:], [info["pan_from_start"] / 30.0, info["tilt_from_start"] / 30.0], atol=1e-6)
 
     DQN("MlpPolicy", ext, learning_starts=0, seed=0).save(tmp_path / "ext.zip")
     policy = DQNPolicy(tmp_path / "ext.zip")
