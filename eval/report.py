@@ -39,8 +39,10 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
                   "episode index first, so every table has about the same n (given in every cell); "
                   f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume "
                   f"--out {run_dir}` runs the rest.", ""]
-    for why in plan_data.get("stale_policies", {}).values():
-        lines += [f"**Stale policy:** {why}.", ""]
+    skipped = set(plan_data.get("skipped_stale", []))
+    for policy, why in plan_data.get("stale_policies", {}).items():
+        left_out = " Its episodes were left out (`--skip-stale`) for a `--resume` once it is retrained." if policy in skipped else ""
+        lines += [f"**Stale policy:** {why}.{left_out}", ""]
     if meta.get("scale") == "quick":
         lines += ["Quick scale: a few episodes per cell (n in every cell), so most intervals are wide and few "
                   "differences are significant; `--scale paper` runs 30 per cell.", ""]

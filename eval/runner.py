@@ -168,12 +168,15 @@ def _ray_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
 def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
               policy: Optional[str] = None, workers: int = 1, executor: str = "local", resume: bool = False,
               log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None,
-              log_sample: Optional[int] = None) -> Path:
+              log_sample: Optional[int] = None, skip_stale: bool = False) -> Path:
     """Run (or resume) a suite; returns the run folder.
 
     :param log_episodes: write an MCAP and a Rerun file per episode under ``RUN_DIR/episodes``.
     :param log_sample: with ``log_episodes``, only for the first N episodes of each cell, policy and
         detector (a paper-scale run's logs would be gigabytes; its results file holds every episode).
+    :param skip_stale: leave out the episodes of stale policies (trained against other detector
+        weights than the shipped ones), for a ``resume`` once they are retrained: a run that spans
+        sessions spends nothing on results it would throw away.
     """
     if log_sample is not None and log_sample < 0:
         raise SuiteError(f"--log-sample must be 0 or more, got {log_sample}")
@@ -224,8 +227,14 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     stale = {p: why for p in sorted({j.policy for j in jobs}) if (why := stale_policy(p))}
     for why in stale.values():
         print(f"warning: {why}", file=sys.stderr)
+    skipped = [j for j in todo if j.policy in stale] if skip_stale else []
+    if skipped:
+        todo = [j for j in todo if j.policy not in stale]
+        print(f"--skip-stale: {len(skipped)} episodes of {', '.join(sorted({j.policy for j in skipped}))} left for a "
+              "--resume once they are retrained", file=sys.stderr)
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
                                                    "stale_policies": stale,
+                                                   "skipped_stale": sorted({j.policy for j in skipped}),
                                                    "tables": {s.name: s.table for s in members},
                                                    "primary": {s.name: policy or s.primary_policy for s in members},
                                                    "jobs": [asdict(j) | {"scenario_json": None} for j in jobs]}, indent=1))
@@ -241,6 +250,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
         bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}")
     bar.close()
     timing = {"seconds": round(time.time() - t0, 1), "episodes_run": len(todo), "episodes_total": len(jobs),
+              "episodes_skipped_stale": len(skipped),
               "workers": workers, "executor": executor}
     (run_dir / "timing.json").write_text(json.dumps(timing, indent=2))
     from harness.manifest import write_manifest

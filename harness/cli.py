@@ -411,6 +411,8 @@ def run(
     logs: bool = typer.Option(True, help="write an MCAP and a Rerun file per episode"),
     log_sample: Optional[int] = typer.Option(None, min=0, help="log only the first N episodes of each cell, policy and "
                                              "detector (default: all; the results file always holds every episode)"),
+    skip_stale: bool = typer.Option(False, help="leave out the episodes of stale policies (trained against other "
+                                    "detector weights) for a --resume once they are retrained"),
 ) -> None:
     """Run a named experiment suite, then write its tables and figures."""
     from eval.report import write_report
@@ -419,7 +421,7 @@ def run(
     out = out or Path("runs") / f"{suite}-{scale}"
     dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
     run_dir = run_suite(suite, scale=scale, out=out, detectors=dets, policy=policy, workers=workers, executor=executor,
-                        resume=resume, log_episodes=logs, log_sample=log_sample)
+                        resume=resume, log_episodes=logs, log_sample=log_sample, skip_stale=skip_stale)
     tables_dir = write_report(run_dir, run_dir / "tables")
     # plain print: rich would wrap long table rows at 80 columns when not on a terminal
     print((tables_dir / "tables.md").read_text())

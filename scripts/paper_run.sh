@@ -5,8 +5,9 @@
 # results/paper/results.jsonl are committed, and a second call runs only what is missing
 # (and again the episodes of any policy or detector retrained since). Episode logs are kept for the
 # first episode of each cell, policy and detector (results/paper/episodes/, not committed).
+# Stale policies (trained against other detector weights) are left for a call after their retraining.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup.sh"
 cd "$ROOT"
-harness run paper --scale paper --workers "${PTZ_WORKERS:-2}" --log-sample 1 --out results/paper --resume
+harness run paper --scale paper --workers "${PTZ_WORKERS:-2}" --log-sample 1 --out results/paper --resume --skip-stale

@@ -120,6 +120,29 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
 NEAR = "{name: near, scenario: {route: near, hour: 12.0}}"
 
 
+def test_skip_stale_leaves_a_stale_policy_for_a_later_resume(tmp_path, monkeypatch):
+    import harness.policies
+    from eval.report import write_report
+
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        "name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: [servo]\nbaselines: [static]\n"
+        f"cells: [{NEAR}]\nepisodes: {{quick: 1, paper: 1}}\nmax_steps: 3\nseed: 3\n")
+    out = tmp_path / "run"
+    monkeypatch.setattr(harness.policies, "stale_policy", lambda p: "servo was trained against old weights" if p == "servo" else None)
+    run_suite(str(suite), out=out, log_episodes=False, skip_stale=True)
+    assert {r["policy"] for r in read_results(out)} == {"static"}
+    assert json.loads((out / "plan.json").read_text())["skipped_stale"] == ["servo"]
+    assert json.loads((out / "timing.json").read_text())["episodes_skipped_stale"] == 1
+    write_report(out, out / "tables")
+    readme = (out / "tables" / "README.md").read_text()
+    assert "servo was trained against old weights" in readme and "left out (`--skip-stale`)" in readme
+    monkeypatch.setattr(harness.policies, "stale_policy", lambda p: None)  # retrained since
+    run_suite(str(suite), out=out, resume=True, log_episodes=False, skip_stale=True)
+    assert sorted(r["policy"] for r in read_results(out)) == ["servo", "static"]
+    assert json.loads((out / "plan.json").read_text())["skipped_stale"] == []
+
+
 def _static_suite(tmp_path, detectors="yolov8n-onnx", cells=NEAR, episodes=1, max_steps=3) -> str:
     """A one-baseline (``static``) suite file: episodes of a few steps, for the runner's bookkeeping."""
     suite = tmp_path / "mini.yaml"
