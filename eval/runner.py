@@ -243,7 +243,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     stream = _local_pool(todo, workers) if executor == "local" else _ray_pool(todo, workers)
     from tqdm import tqdm
 
-    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=f"{suite.name} ({scale})", unit="episode")
+    bar = tqdm(total=len(jobs) - len(skipped), initial=len(jobs) - len(skipped) - len(todo), desc=f"{suite.name} ({scale})", unit="episode")
     for result in stream:
         _append(results_path, result)
         bar.update(1)
