@@ -218,11 +218,11 @@ def cell_scenario(suite: SuiteSpec, cell_index: int, episode: int):
     cycled = {key: _cycled(values[(episode + cell_index) % len(values)]) for key, values in cell.cycle.items()}
     spec = ScenarioDistribution(**{**cell.distribution, **cycled}).sample(rng, cam)
     spec = ScenarioSpec(**{**spec.model_dump(), **cell.scenario})
-    hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / spec.initial_zoom))
-    eye = [*cam.mount_xy_m, cam.mount_height_m]
     if cell.aim == "decoy":
         if not spec.decoys:
             raise SuiteError(f"suite {suite.name}, cell {cell.name}: aim 'decoy' needs a decoy in the scenario")
+        hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / spec.initial_zoom))
+        eye = [*cam.mount_xy_m, cam.mount_height_m]
         d = spec.decoys[0]
         pan, tilt = look_at_angles(eye, [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])
         pan += rng.uniform(-0.2, 0.2) * hfov / 2

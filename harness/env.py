@@ -23,7 +23,7 @@ from scenes.spec import CameraSpec, ScenarioSpec, random_scenario
 from .reward import RewardConfig, comprf, completion_bonus
 
 __all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "extended_observation", "EXTENDED_OBS_DIM", "PTZSearchEnv",
-           "search_observation", "SEARCH_OBS_DIM", "shared_world",
+           "search_observation", "SEARCH_OBS_DIM", "observation_builder", "shared_world",
            "state_from_detections", "ACTION_NAMES"]
 
 ACTION_NAMES = tuple(c.name.lower() for c in PTZCommand)
@@ -361,3 +361,10 @@ class PTZSearchEnv(PTZEnv):
 
     def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
         return search_observation(super()._obs(state, action), {"zoom_frac": self._zoom_frac(), **self._turned()}, action)
+
+
+def observation_builder(dim: int):
+    """The function ``(obs, info, last_action) -> observation`` that rebuilds, from ``PTZ-v0``'s
+    observation and info, the observation of the env whose observation is ``dim`` long; None for ``PTZ-v0``'s own."""
+    return {EXTENDED_OBS_DIM: lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last),
+            SEARCH_OBS_DIM: search_observation}.get(dim)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .env import ACTION_NAMES, EXTENDED_OBS_DIM, SEARCH_OBS_DIM, extended_observation, search_observation
+from .env import ACTION_NAMES, observation_builder
 
 __all__ = ["q_values", "greedy_actions", "plot_action_map"]
 
@@ -28,12 +28,10 @@ def q_values(model, states: np.ndarray) -> np.ndarray:
     import torch
 
     states = np.asarray(states, np.float32)
-    dim = model.observation_space.shape[0]
-    if states.shape[1] == 3 and dim == EXTENDED_OBS_DIM:
-        states = np.stack([extended_observation(s, 0.0, None) for s in states])
-    elif states.shape[1] == 3 and dim == SEARCH_OBS_DIM:
+    build = observation_builder(model.observation_space.shape[0])
+    if build is not None and states.shape[1] == 3:
         first = {"zoom_frac": 0.0, "pan_from_start": 0.0, "tilt_from_start": 0.0}
-        states = np.stack([search_observation(s, first, None) for s in states])
+        states = np.stack([build(s, first, None) for s in states])
     with torch.no_grad():
         return model.q_net(torch.as_tensor(states)).cpu().numpy()
 
@@ -78,7 +76,7 @@ def plot_action_map(model, out: Path | str, title: str = "", G: float = 1 / 0.03
     ax2.set_title("s_a = 1 (expected size)")
     cbar = fig.colorbar(mesh, ax=[ax1, ax2], ticks=range(len(ACTION_NAMES)), fraction=0.04)
     cbar.ax.set_yticklabels(ACTION_NAMES)
-    extended = model.observation_space.shape[0] in (EXTENDED_OBS_DIM, SEARCH_OBS_DIM)
+    extended = observation_builder(model.observation_space.shape[0]) is not None
     fig.suptitle((title + ": " if title else "") + f"greedy action; nothing detected -> {ACTION_NAMES[int(empty[0])]} "
                  f"(Q gap {float(gap[0]):.2f})" + ("; extended state at the widest zoom, no last action" if extended else ""),
                  fontsize=10)

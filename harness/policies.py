@@ -252,12 +252,10 @@ class DQNPolicy:
             raise PolicyError(f"could not load policy {p}: {e}") from e
         self.name = name
         self.path = p
-        from .env import EXTENDED_OBS_DIM, SEARCH_OBS_DIM, extended_observation, search_observation
+        from .env import observation_builder
 
-        dim = self.model.observation_space.shape[0]
         #: the observation it was trained on, rebuilt from PTZ-v0's: None, or the function that builds it
-        self._features = {EXTENDED_OBS_DIM: lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last),
-                          SEARCH_OBS_DIM: search_observation}.get(dim)
+        self._features = observation_builder(self.model.observation_space.shape[0])
         self.extended = self._features is not None
         self._last_action: int | None = None
         self.eps = eps
