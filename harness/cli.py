@@ -269,6 +269,10 @@ def train(
     from detectors.registry import get_entry
 
     get_entry(cfg.detector)  # unknown detector: fail before starting workers
+    if ship:
+        # load what shipping needs now: a training takes hours, and code edited meanwhile must not break its end
+        import harness.inspect_policy  # noqa: F401
+        import harness.policies  # noqa: F401
     path = run_training(cfg, resume=resume)
     Console().print(f"policy saved to {path}")
     if ship:
