@@ -9,7 +9,7 @@ name: attempts
 description: dqn against its variants (the paper read literally, an evaluation epsilon, an exploration schedule) and servo/oracle; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
-policies: [dqn, 'dqn@eps=0.05', 'dqn-literal', 'dqn-explore*', 'dqn-search*']
+policies: [dqn, 'dqn@eps=0.05', 'dqn-literal', 'dqn-explore*', 'dqn-search*', 'dqn-search@eps=0.05']
 primary_policy: dqn
 baselines: [servo, oracle]
 cells:
