@@ -112,10 +112,13 @@ class SuiteSpec(_Strict):
 
         # a pattern ("dqn-seed*") stands for the shipped policies it matches, none or several: the
         # suites name seeds and optional policies once and run whichever are shipped
+        # options after "@" apply to every match: "dqn-seed*@eps=0.05"
         expanded = []
         for name in v:
             if "*" in name and not name.startswith("dqn:"):
-                expanded += [p for p in POLICY_NAMES if fnmatch.fnmatchcase(p, name) and p not in BASELINES]
+                pattern, at, options = name.partition("@")
+                expanded += [p + at + options for p in POLICY_NAMES
+                             if fnmatch.fnmatchcase(p, pattern) and p not in BASELINES]
             else:
                 expanded.append(name)
         v = list(dict.fromkeys(expanded))

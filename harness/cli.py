@@ -417,6 +417,8 @@ def run(
                                              "detector (default: all; the results file always holds every episode)"),
     skip_stale: bool = typer.Option(False, help="leave out the episodes of stale policies (trained against other "
                                     "detector weights) for a --resume once they are retrained"),
+    tables_out: Optional[Path] = typer.Option(None, "--tables", help="folder for the tables and figures (default "
+                                              "OUT/tables; OUT itself refreshes a committed results folder in place)"),
 ) -> None:
     """Run a named experiment suite, then write its tables and figures."""
     from eval.report import write_report
@@ -426,7 +428,7 @@ def run(
     dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
     run_dir = run_suite(suite, scale=scale, out=out, detectors=dets, policy=policy, workers=workers, executor=executor,
                         resume=resume, log_episodes=logs, log_sample=log_sample, skip_stale=skip_stale)
-    tables_dir = write_report(run_dir, run_dir / "tables")
+    tables_dir = write_report(run_dir, tables_out or run_dir / "tables")
     # plain print: rich would wrap long table rows at 80 columns when not on a terminal
     print((tables_dir / "tables.md").read_text())
     print(f"results:  {run_dir / 'results.jsonl'}")

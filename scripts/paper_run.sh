@@ -6,8 +6,9 @@
 # (and again the episodes of any policy or detector retrained since). Episode logs are kept for the
 # first episode of each cell, policy and detector (results/paper/episodes/, not committed).
 # Stale policies (trained against other detector weights) are left for a call after their retraining.
+# The tables and figures are refreshed in results/paper itself (--tables), beside the committed results.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup.sh"
 cd "$ROOT"
-harness run paper --scale paper --workers "${PTZ_WORKERS:-2}" --log-sample 1 --out results/paper --resume --skip-stale
+harness run paper --scale paper --workers "${PTZ_WORKERS:-2}" --log-sample 1 --out results/paper --tables results/paper --resume --skip-stale

@@ -31,6 +31,12 @@ def test_smoke_suite_end_to_end(tmp_path):
     assert list((out / "episodes").glob("*.mcap")) and list((out / "episodes").glob("*.rrd"))
     with pytest.raises(RunError, match="--resume"):
         run_suite("smoke", out=out)
+    # a resume with nothing left to run refreshes the tables where --tables says: here the run folder itself,
+    # the layout of a committed results folder
+    main(["run", "smoke", "--out", str(out), "--resume", "--tables", str(out)])
+    assert len(read_results(out)) == len(res)
+    assert (out / "tables.md").read_text() == (out / "tables" / "tables.md").read_text()
+    assert "Regenerate with" in (out / "README.md").read_text()
 
 
 def test_resume_after_kill_gives_the_same_tables(tmp_path):

@@ -91,6 +91,12 @@ def test_policy_patterns_expand_to_the_shipped_policies_and_may_match_none(tmp_p
     assert {j.policy for j in plan_jobs([s], "quick")} == {"dqn", *seeds, *s.baselines}  # 0 episodes: not planned at all
 
 
+def test_a_pattern_with_options_gives_each_match_the_options(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\ntable: table4\npolicies: ['dqn-no-*@eps=0.05']\ncells: [{name: near, scenario: {route: near}}]\n")
+    assert load_suite(str(p)).policies == ["dqn-no-rcon@eps=0.05", "dqn-no-rpos@eps=0.05", "dqn-no-rthres@eps=0.05"]
+
+
 def test_policy_options_are_checked_when_a_suite_loads(tmp_path):
     from eval.suite import SuiteError, load_suite
 
