@@ -23,6 +23,7 @@ from scenes.spec import CameraSpec, ScenarioSpec, random_scenario
 from .reward import RewardConfig, comprf, completion_bonus
 
 __all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "extended_observation", "EXTENDED_OBS_DIM", "PTZSearchEnv",
+           "PTZTurnedEnv", "turned_observation", "TURNED_OBS_DIM",
            "search_observation", "SEARCH_OBS_DIM", "observation_builder", "shared_world",
            "state_from_detections", "ACTION_NAMES"]
 
@@ -363,8 +364,48 @@ class PTZSearchEnv(PTZEnv):
         return search_observation(super()._obs(state, action), {"zoom_frac": self._zoom_frac(), **self._turned()}, action)
 
 
+#: length of ``PTZTurned-v0``'s observation: the 3-d state, detected flag, zoom, pan and tilt turned (no last action)
+TURNED_OBS_DIM = 3 + 2 + 2
+
+
+def turned_observation(obs: np.ndarray, info: dict, last_action: Optional[int] = None) -> np.ndarray:
+    """``PTZTurned-v0``'s observation: ``[s_x, s_y, s_a, detected, zoom, pan turned, tilt turned]``.
+
+    :func:`search_observation` without the last action's one-hot.
+
+    :param obs: the 3-d ``PTZ-v0`` observation.
+    :param info: the env's info for that observation (``zoom_frac``, ``pan_from_start``, ``tilt_from_start``).
+    :param last_action: not used; the argument keeps the signature of the other builders.
+    """
+    full = search_observation(obs, info, None)
+    return np.concatenate([full[:5], full[-2:]]).astype(np.float32)
+
+
+class PTZTurnedEnv(PTZEnv):
+    """``PTZSearch-v0`` without the last action: the state, detected flag, zoom and how far the camera has turned.
+
+    Registered as ``PTZTurned-v0``. Two policies trained with the last action's one-hot
+    (``PTZExtended-v0``, ``PTZSearch-v0``) learned good training curves but poor greedy policies
+    that never zoom in; this env keeps what a search needs (where the camera has been) and drops
+    the one-hot, to tell the two apart. :class:`harness.policies.DQNPolicy` builds the same
+    features from ``PTZ-v0``'s observation and info.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        base = self.observation_space
+        self.observation_space = spaces.Box(
+            low=np.concatenate([base.low, np.zeros(2, np.float32), -np.ones(2, np.float32)]),
+            high=np.concatenate([base.high, np.ones(2, np.float32), np.ones(2, np.float32)]),
+            dtype=np.float32,
+        )
+
+    def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
+        return turned_observation(super()._obs(state, action), {"zoom_frac": self._zoom_frac(), **self._turned()})
+
+
 def observation_builder(dim: int):
     """The function ``(obs, info, last_action) -> observation`` that rebuilds, from ``PTZ-v0``'s
     observation and info, the observation of the env whose observation is ``dim`` long; None for ``PTZ-v0``'s own."""
     return {EXTENDED_OBS_DIM: lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last),
-            SEARCH_OBS_DIM: search_observation}.get(dim)
+            SEARCH_OBS_DIM: search_observation, TURNED_OBS_DIM: turned_observation}.get(dim)

@@ -10,6 +10,7 @@ ENV_IDS = {
     "PTZ-v0": "harness.env:PTZEnv",
     "PTZExtended-v0": "harness.env:PTZExtendedEnv",
     "PTZSearch-v0": "harness.env:PTZSearchEnv",
+    "PTZTurned-v0": "harness.env:PTZTurnedEnv",
     "PTZRemote-v0": "harness.remote:PTZRemoteEnv",
 }
 

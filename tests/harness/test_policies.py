@@ -216,12 +216,13 @@ def test_the_runner_tells_the_oracle_to_inspect_a_decoy_the_camera_starts_on():
     assert _policy("oracle", 0, camera, "target").follow == "target"
 
 
-@pytest.mark.parametrize("variant", ["extended", "search"])
+@pytest.mark.parametrize("variant", ["extended", "search", "turned"])
 def test_a_policy_trained_on_an_extended_env_runs_on_ptz_v0(tmp_path, variant):
-    """DQNPolicy rebuilds PTZExtended-v0's and PTZSearch-v0's features from PTZ-v0's observation and info, step for step."""
+    """DQNPolicy rebuilds PTZExtended-v0's, PTZSearch-v0's and PTZTurned-v0's features from PTZ-v0's, step for step."""
     from stable_baselines3 import DQN
 
-    from harness.env import PTZEnv, PTZExtendedEnv, PTZSearchEnv, extended_observation, search_observation
+    from harness.env import (PTZEnv, PTZExtendedEnv, PTZSearchEnv, PTZTurnedEnv, extended_observation, search_observation,
+                             turned_observation)
     from harness.inspect_policy import q_values
     from harness.policies import DQNPolicy
     from scenes.spec import ScenarioSpec
@@ -229,6 +230,7 @@ def test_a_policy_trained_on_an_extended_env_runs_on_ptz_v0(tmp_path, variant):
     env_cls, features = {
         "extended": (PTZExtendedEnv, lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last)),
         "search": (PTZSearchEnv, search_observation),
+        "turned": (PTZTurnedEnv, turned_observation),
     }[variant]
     spec = ScenarioSpec(route="near", hour=12.0, aim_offset_frac=0.5)
     ext, base = env_cls(detector=_ConstantDetector(0.8)), PTZEnv(detector=_ConstantDetector(0.8))
@@ -243,7 +245,7 @@ def test_a_policy_trained_on_an_extended_env_runs_on_ptz_v0(tmp_path, variant):
         last = a
     assert 0.0 < info["zoom_frac"] < 1.0
     assert info["pan_from_start"] < 0 < info["tilt_from_start"]  # turned right (pan falls), then up
-    if variant == "search":
+    if variant in ("search", "turned"):
         np.testing.assert_allclose(obs_e[-2:], [info["pan_from_start"] / 30.0, info["tilt_from_start"] / 30.0], atol=1e-6)
 
     DQN("MlpPolicy", ext, learning_starts=0, seed=0).save(tmp_path / "ext.zip")
