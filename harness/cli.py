@@ -308,6 +308,43 @@ def learning_curve_cmd(
     Console().print(f"wrote {path}")
 
 
+@app.command("select-checkpoint")
+def select_checkpoint_cmd(
+    run_dir: Path = typer.Argument(..., help="a training run folder (runs/train/NAME)"),
+    episodes: int = typer.Option(30, min=2, help="greedy episodes per checkpoint, the same scenes for each"),
+    last: Optional[int] = typer.Option(None, min=1, help="only the last N checkpoints (the final policy counts as one)"),
+    workers: int = typer.Option(1, min=1, help="worker processes"),
+    out: Optional[Path] = typer.Option(None, help="evaluation folder (default RUN_DIR/selection)"),
+    max_steps: int = typer.Option(256, min=1, help="steps per episode (the suites' 256)"),
+    resume: bool = typer.Option(False, help="continue an interrupted evaluation"),
+    ship: Optional[str] = typer.Option(None, help="ship the best checkpoint as harness/shipped_policies/NAME/"),
+) -> None:
+    """Evaluate a run's checkpoints greedily on scenes drawn as its training drew them, and name the best."""
+    from eval.checkpoints import best_of, select_checkpoint, write_selection
+
+    if not (run_dir / "config.yaml").is_file():
+        raise UserError(f"{run_dir}: not a training run folder (no config.yaml; `harness train` writes one)")
+    try:
+        scores = select_checkpoint(run_dir, out, episodes=episodes, last=last, workers=workers, max_steps=max_steps,
+                                   resume=resume)
+    except FileNotFoundError as e:
+        raise UserError(str(e)) from None
+    out = out or run_dir / "selection"
+    table = write_selection(scores, out)
+    print(table.read_text())
+    best = best_of(scores)
+    print(f"table:  {table}\nfigure: {out / 'selection.png'}")
+    if ship:
+        from harness.train import ship_policy
+
+        # the card's config.yaml is the training's; the command is this one, which chose the checkpoint
+        selection = {"steps": best.steps, "episodes": best.success.n, "success": round(best.success.mean, 3),
+                     "R_total": round(best.r_total.mean, 1)}
+        dest = ship_policy(run_dir, ship, command="harness " + " ".join(sys.argv[1:]), checkpoint=best.path,
+                           selection=selection)
+        Console().print(f"shipped {best.path.name} to {dest}")
+
+
 @app.command("policy-map")
 def policy_map_cmd(
     policy: str = typer.Argument("dqn", help="a shipped learned policy (dqn, dqn-no-rpos, ...) or dqn:PATH"),

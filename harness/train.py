@@ -509,15 +509,22 @@ def plot_learning_curve(run_dir: Path | str | list, out: Path | str | None = Non
     return out
 
 
-def ship_policy(run_dir: Path, name: str, command: str) -> Path:
-    """Copy a finished run's policy, config and training record into ``harness/shipped_policies/NAME``."""
+def ship_policy(run_dir: Path, name: str, command: str, checkpoint: Optional[Path] = None,
+                selection: Optional[dict] = None) -> Path:
+    """Copy a finished run's policy, config and training record into ``harness/shipped_policies/NAME``.
+
+    :param checkpoint: ship this checkpoint (``RUN_DIR/checkpoints/dqn_N_steps.zip``) as the policy
+        instead of the run's last one (``policy.zip``); the card says which.
+    :param selection: how the checkpoint was chosen, recorded in the card.
+    """
     import shutil
 
     from .policies import POLICIES_DIR
 
     dest = POLICIES_DIR / name
     dest.mkdir(parents=True, exist_ok=True)
-    for f in ("policy.zip", "config.yaml", "training.json", "learning_curve.png"):
+    shutil.copy2(checkpoint if checkpoint is not None else run_dir / "policy.zip", dest / "policy.zip")
+    for f in ("config.yaml", "training.json", "learning_curve.png"):
         if (run_dir / f).is_file() or f != "learning_curve.png":
             shutil.copy2(run_dir / f, dest / f)
     # the learning curve's sources: per-episode Monitor CSVs, TensorBoard scalars, greedy evaluations (all small)
@@ -532,6 +539,8 @@ def ship_policy(run_dir: Path, name: str, command: str) -> Path:
             "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record,
             # the in-loop detector's weights each segment trained against (a retrained detector makes the policy stale)
             "detector_versions": sorted({s["detector_version"] for s in record.get("segments", []) if s.get("detector_version")})}
+    if checkpoint is not None:
+        card["checkpoint"] = {"file": Path(checkpoint).name, **(selection or {})}
     from stable_baselines3 import DQN
 
     from .inspect_policy import plot_action_map
