@@ -34,11 +34,16 @@ class DetectorEntry:
     :param factory: ``"module:callable"`` imported on first use.
     :param kwargs: keyword arguments for the factory (weights paths are relative to ``WEIGHTS_DIR``).
     :param description: one line for ``harness detectors list``.
+    :param version_of: the weights file whose fingerprint is this entry's version, where its own
+        weights are derived from it on each machine (``frcnn.onnx`` is exported from the committed
+        ``frcnn.pt`` at set-up, and an export is not the same bytes twice): results made on
+        different machines with the same trained weights then carry the same version.
     """
 
     factory: str
     kwargs: dict[str, Any] = field(default_factory=dict)
     description: str = ""
+    version_of: str | None = None
 
 
 _REGISTRY: dict[str, DetectorEntry] = {
@@ -62,7 +67,8 @@ _REGISTRY: dict[str, DetectorEntry] = {
         "Faster R-CNN MobileNetV3-FPN (torchvision), two-stage; stands in for Cascade R-CNN",
     ),
     "frcnn-onnx": DetectorEntry(
-        "detectors.onnx:OnnxDetector", {"weights": "frcnn.onnx"}, "Faster R-CNN exported to ONNX, run by ONNX Runtime"
+        "detectors.onnx:OnnxDetector", {"weights": "frcnn.onnx"}, "Faster R-CNN exported to ONNX, run by ONNX Runtime",
+        version_of="frcnn.pt",  # frcnn.onnx (76 MB) is not committed: scripts/setup.sh exports it
     ),
     "yolox-nano-onnx": DetectorEntry(
         "detectors.onnx:OnnxDetector", {"weights": "yolox-nano.onnx"},
@@ -101,11 +107,12 @@ def detector_version(name: str) -> str:
     """A registered detector's weights fingerprint (first 12 hex digits of the SHA-256 of its weights file).
 
     ``""`` for an entry without a weights file. Results carry it, so a resumed run re-runs the
-    episodes of a detector retrained since.
+    episodes of a detector retrained since. An entry with ``version_of`` takes that file's fingerprint.
     """
     import hashlib
 
-    weights = get_entry(name).kwargs.get("weights")
+    entry = get_entry(name)
+    weights = entry.version_of or entry.kwargs.get("weights")
     if weights is None:
         return ""
     path = _weights_path(weights)

@@ -68,3 +68,22 @@ def test_detections_format():
     assert Detections().best(0) is None
     with pytest.raises(ValueError):
         Detections([[0, 0, 1, 1]], [0.1, 0.2], [0, 0])
+
+
+def test_an_export_made_at_set_up_is_versioned_by_its_source(tmp_path, monkeypatch):
+    """frcnn.onnx is exported on each machine and is not the same bytes twice: its version is frcnn.pt's."""
+    import hashlib
+
+    import detectors.registry as registry
+
+    monkeypatch.setattr(registry, "WEIGHTS_DIR", tmp_path)
+    (tmp_path / "frcnn.pt").write_bytes(b"trained weights")
+    versions = set()
+    for export in (b"one export", b"another export of the same weights"):
+        (tmp_path / "frcnn.onnx").write_bytes(export)
+        versions.add(registry.detector_version("frcnn-onnx"))
+    assert versions == {hashlib.sha256(b"trained weights").hexdigest()[:12]}
+    (tmp_path / "frcnn.pt").write_bytes(b"retrained weights")
+    assert registry.detector_version("frcnn-onnx") != versions.pop()  # retraining still shows
+    (tmp_path / "yolov8n.onnx").write_bytes(b"a committed export")  # a committed file is its own version
+    assert registry.detector_version("yolov8n-onnx") == hashlib.sha256(b"a committed export").hexdigest()[:12]
