@@ -22,6 +22,10 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     plan = run_dir / "plan.json"
     plan_data = json.loads(plan.read_text()) if plan.is_file() else {}
+    # rows follow the plan (the suites' order of policies), not the order episodes finished in: a resumed
+    # run appends a retrained policy's episodes at the end of results.jsonl
+    order = {job["id"]: i for i, job in enumerate(plan_data.get("jobs", []))}
+    results = sorted(results, key=lambda r: order.get(r["id"], len(order)))
     write_tables(results, out, plan_data.get("tables"), plan_data.get("primary"))
     figures = write_plots(results, out)
     # the per-episode results and the plan travel with the tables, so `harness tables OUT` rebuilds them anywhere

@@ -123,6 +123,27 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
     assert {r["policy_version"] for r in latest.values() if r["policy"] != "static"} == {policy_version(f"dqn:{weights}")} != {old}
 
 
+def test_tables_follow_the_suite_not_the_order_episodes_were_rerun_in(tmp_path):
+    from eval.report import write_report
+    from harness.policies import POLICIES_DIR
+
+    suite = tmp_path / "mini.yaml"
+    first, second = f"dqn:{POLICIES_DIR / 'dqn'}", f"dqn:{POLICIES_DIR / 'dqn_seed1'}"
+    suite.write_text(
+        f"name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: ['{first}', '{second}']\n"
+        "baselines: [static]\ncells: [{name: near, scenario: {route: near, hour: 12.0}}]\n"
+        "episodes: {quick: 1, paper: 1}\nmax_steps: 3\n")
+    out = tmp_path / "run"
+    run_suite(str(suite), out=out, log_episodes=False)
+    lines = (out / "results.jsonl").read_text().splitlines()
+    rerun = next(line for line in lines if json.loads(line)["policy"] == first)
+    (out / "results.jsonl").write_text("\n".join([*lines, rerun]) + "\n")  # as a resume after retraining writes it
+    assert read_results(out)[-1]["policy"] == first
+    header = next(line for line in write_report(out, tmp_path / "t").joinpath("table2_distance.md").read_text().splitlines()
+                  if line.startswith("| scene"))
+    assert header.index(f"{first}: R_total") < header.index(f"{second}: R_total") < header.index("static: R_total")
+
+
 NEAR = "{name: near, scenario: {route: near, hour: 12.0}}"
 
 
