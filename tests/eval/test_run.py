@@ -96,6 +96,16 @@ def test_log_sample_logs_only_the_first_episodes_of_each_cell(tmp_path):
     assert all(j.log_dir for j in plan_jobs(suites, "quick", None, None, log_dir=tmp_path))  # default: every episode
 
 
+def _distance_suite(tmp_path, policies: list[str], episodes: int, max_steps: int):
+    """A one-cell distance suite (near road, noon, clear) of ``policies`` and ``static``, written to tmp_path."""
+    suite = tmp_path / "mini.yaml"
+    suite.write_text(
+        f"name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: {policies!r}\nbaselines: [static]\n"
+        "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
+        f"episodes: {{quick: {episodes}, paper: {episodes}}}\nmax_steps: {max_steps}\nseed: 3\n")
+    return suite
+
+
 def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
     import shutil
 
@@ -103,11 +113,7 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
 
     weights = tmp_path / "policy.zip"
     shutil.copy(POLICIES_DIR / "dqn" / "policy.zip", weights)
-    suite = tmp_path / "mini.yaml"
-    suite.write_text(
-        f"name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: ['dqn:{weights}']\nbaselines: [static]\n"
-        "cells: [{name: near, scenario: {route: near, hour: 12.0}, distribution: {weathers: [clear]}}]\n"
-        "episodes: {quick: 2, paper: 2}\nmax_steps: 5\nseed: 3\n")
+    suite = _distance_suite(tmp_path, [f"dqn:{weights}"], episodes=2, max_steps=5)
     out = tmp_path / "run"
     run_suite(str(suite), out=out, log_episodes=False)
     first = {r["id"]: r for r in read_results(out)}
@@ -127,12 +133,8 @@ def test_tables_follow_the_suite_not_the_order_episodes_were_rerun_in(tmp_path):
     from eval.report import write_report
     from harness.policies import POLICIES_DIR
 
-    suite = tmp_path / "mini.yaml"
     first, second = f"dqn:{POLICIES_DIR / 'dqn'}", f"dqn:{POLICIES_DIR / 'dqn_seed1'}"
-    suite.write_text(
-        f"name: distance\ntable: table2-distance\ndetectors: [yolov8n-onnx]\npolicies: ['{first}', '{second}']\n"
-        "baselines: [static]\ncells: [{name: near, scenario: {route: near, hour: 12.0}}]\n"
-        "episodes: {quick: 1, paper: 1}\nmax_steps: 3\n")
+    suite = _distance_suite(tmp_path, [first, second], episodes=1, max_steps=3)
     out = tmp_path / "run"
     run_suite(str(suite), out=out, log_episodes=False)
     lines = (out / "results.jsonl").read_text().splitlines()
