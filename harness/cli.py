@@ -322,8 +322,6 @@ def select_checkpoint_cmd(
     """Evaluate a run's checkpoints greedily on scenes drawn as its training drew them, and name the best."""
     from eval.checkpoints import best_of, select_checkpoint, write_selection
 
-    if not (run_dir / "config.yaml").is_file():
-        raise UserError(f"{run_dir}: not a training run folder (no config.yaml; `harness train` writes one)")
     try:
         scores = select_checkpoint(run_dir, out, episodes=episodes, last=last, workers=workers, max_steps=max_steps,
                                    resume=resume)

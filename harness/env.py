@@ -337,8 +337,12 @@ def search_observation(obs: np.ndarray, info: dict, last_action: Optional[int]) 
     :param info: the env's info for that observation (``zoom_frac``, ``pan_from_start``, ``tilt_from_start``).
     :param last_action: the action that led here; ``None`` right after ``reset``.
     """
-    turned = np.clip([info["pan_from_start"] / SEARCH_SCALE_DEG[0], info["tilt_from_start"] / SEARCH_SCALE_DEG[1]], -1.0, 1.0)
-    return np.concatenate([extended_observation(obs, info["zoom_frac"], last_action), turned]).astype(np.float32)
+    return np.concatenate([extended_observation(obs, info["zoom_frac"], last_action), _turned_fraction(info)]).astype(np.float32)
+
+
+def _turned_fraction(info: dict) -> np.ndarray:
+    """The pan and tilt turned since the episode began, over :data:`SEARCH_SCALE_DEG`, clipped to [-1, 1]."""
+    return np.clip([info["pan_from_start"] / SEARCH_SCALE_DEG[0], info["tilt_from_start"] / SEARCH_SCALE_DEG[1]], -1.0, 1.0)
 
 
 class PTZSearchEnv(PTZEnv):
@@ -377,8 +381,8 @@ def turned_observation(obs: np.ndarray, info: dict, last_action: Optional[int] =
     :param info: the env's info for that observation (``zoom_frac``, ``pan_from_start``, ``tilt_from_start``).
     :param last_action: not used; the argument keeps the signature of the other builders.
     """
-    full = search_observation(obs, info, None)
-    return np.concatenate([full[:5], full[-2:]]).astype(np.float32)
+    obs = np.asarray(obs, np.float32)
+    return np.concatenate([obs, [float(obs[2] > 0), info["zoom_frac"]], _turned_fraction(info)]).astype(np.float32)
 
 
 class PTZTurnedEnv(PTZEnv):
