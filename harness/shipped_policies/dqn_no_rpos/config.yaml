@@ -5,9 +5,11 @@ batch_size: 256
 gamma: 0.995
 target_update_interval: 100
 exploration_eps: 0.1
+exploration_initial_eps: 1.0
+exploration_fraction: 0.1
 learning_starts: 1000
-train_freq: 4
-gradient_steps: 1
+train_freq: 1
+gradient_steps: 2
 net_arch:
 - 64
 - 64
@@ -45,6 +47,6 @@ scenarios:
   decoy_prob: 0.25
   aim_offset_frac: 0.8
 checkpoint_every: 10000
-eval_every: 0
+eval_every: 10000
 eval_episodes: 5
 out: runs/train/dqn_no_rpos
