@@ -43,8 +43,17 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
                   "episode index first, so every table has about the same n (given in every cell); "
                   f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume "
                   f"--out {run_dir}` runs the rest.", ""]
+    from harness.policies import stale_policy
+
     skipped = set(plan_data.get("skipped_stale", []))
+    resume = f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume --out {run_dir}`"
     for policy, why in plan_data.get("stale_policies", {}).items():
+        if stale_policy(policy) is None:  # the plan is the run's, the policy may have been retrained since
+            rows = ("its episodes were left out (`--skip-stale`)" if policy in skipped
+                    else "the tables still hold its stale episodes")
+            lines += [f"**Retrained since this run was planned:** {policy} was stale then and is current now; "
+                      f"{rows}, and {resume} runs them with the retrained policy.", ""]
+            continue
         left_out = " Its episodes were left out (`--skip-stale`) for a `--resume` once it is retrained." if policy in skipped else ""
         lines += [f"**Stale policy:** {why}.{left_out}", ""]
     if meta.get("scale") == "quick":

@@ -167,6 +167,10 @@ def test_skip_stale_leaves_a_stale_policy_for_a_later_resume(tmp_path, monkeypat
     readme = (out / "tables" / "README.md").read_text()
     assert "servo was trained against old weights" in readme and "left out (`--skip-stale`)" in readme
     monkeypatch.setattr(harness.policies, "stale_policy", lambda p: None)  # retrained since
+    write_report(out, out / "tables")  # before the resume: the plan still names servo stale
+    readme = (out / "tables" / "README.md").read_text()
+    assert "retrain it" not in readme and "old weights" not in readme
+    assert "**Retrained since this run was planned:** servo" in readme and "--resume --out" in readme
     run_suite(str(suite), out=out, resume=True, log_episodes=False, skip_stale=True)
     assert sorted(r["policy"] for r in read_results(out)) == ["servo", "static"]
     assert json.loads((out / "plan.json").read_text())["skipped_stale"] == []
