@@ -113,6 +113,7 @@ def write_selection(scores: list[CheckpointScore], out: Path | str) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     out = Path(out)
     best, final = best_of(scores), scores[-1]
@@ -134,6 +135,7 @@ def write_selection(scores: list[CheckpointScore], out: Path | str) -> Path:
                 yerr=[[s.success.mean - s.success.lo for s in scores], [s.success.hi - s.success.mean for s in scores]],
                 fmt="o-", capsize=3)
     ax.plot([best.steps], [best.success.mean], "r*", ms=14, label="best")
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
     ax.set(xlabel="training steps", ylabel="greedy success rate", ylim=(-0.05, 1.05),
            title=f"checkpoints, {n} greedy episodes each (95% CI)")
     ax.grid(alpha=0.3)
