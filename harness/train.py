@@ -336,7 +336,14 @@ class TrainingRecord:
 
     Rewritten at every checkpoint, so a segment that is killed still counts up to its last
     checkpoint (the steps after it are redone by the resumed segment, which starts there).
+    A gap of more than ``PAUSE_S`` between two env steps is a pause (the process stopped with
+    SIGSTOP to lend its cores, or the machine suspended), not training: each segment's
+    ``seconds`` is its wall time and ``paused_seconds`` the part of it spent in such gaps, and
+    ``steps_per_second`` and ``training_seconds_total`` leave the pauses out.
     """
+
+    PAUSE_S = 300.0
+    """no env step (greedy evaluation and checkpoint writes included) takes this long"""
 
     def __init__(self, run: Path, ckpt: Path | None, detector_version: str = ""):
         """:param detector_version: fingerprint of the in-loop detector's weights this segment trains against."""
@@ -350,19 +357,31 @@ class TrainingRecord:
         self.before = [{**seg, "to_step": min(seg["to_step"], self.start)} for seg in before if seg["from_step"] < self.start]
         self.resumed_from = str(ckpt) if ckpt is not None else None
         self.t0 = time.time()
+        self.paused = 0.0
+        self._last_step = time.monotonic()
+
+    def tick(self) -> None:
+        """Called at every env step: a long gap since the last one counts as paused."""
+        now = time.monotonic()
+        if now - self._last_step > self.PAUSE_S:
+            self.paused += now - self._last_step
+        self._last_step = now
 
     def write(self, num_timesteps: int, finished: bool = False) -> None:
         elapsed = time.time() - self.t0
         seg = {"from_step": self.start, "to_step": int(num_timesteps), "seconds": round(elapsed, 1),
-               "resumed_from": self.resumed_from, "finished": finished, "machine": machine(),
-               "detector_version": self.detector_version}
+               "paused_seconds": round(self.paused, 1), "resumed_from": self.resumed_from, "finished": finished,
+               "machine": machine(), "detector_version": self.detector_version}
         segments = [*self.before, seg]
         done = int(num_timesteps) - self.start
+        wall = sum(s["seconds"] for s in segments)
         tmp = self.path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(
             {"num_timesteps": int(num_timesteps), "seconds_this_run": seg["seconds"],
-             "steps_per_second": round(done / max(elapsed, 1e-9), 2), "resumed_from": self.resumed_from,
-             "wall_seconds_total": round(sum(s["seconds"] for s in segments), 1), "segments": segments}, indent=2))
+             "steps_per_second": round(done / max(elapsed - self.paused, 1e-9), 2), "resumed_from": self.resumed_from,
+             "wall_seconds_total": round(wall, 1),
+             "training_seconds_total": round(wall - sum(s.get("paused_seconds", 0.0) for s in segments), 1),
+             "segments": segments}, indent=2))
         tmp.replace(self.path)
 
 
@@ -372,6 +391,7 @@ def _record_callback(record: TrainingRecord, every: int):
 
     class RecordCallback(BaseCallback):
         def _on_step(self) -> bool:
+            record.tick()
             if self.n_calls % every == 0:
                 record.write(self.num_timesteps)
             return True

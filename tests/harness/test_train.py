@@ -44,7 +44,23 @@ def test_smoke_training_and_resume(tmp_path):
     assert [(seg["from_step"], seg["to_step"]) for seg in meta["segments"]] == [(0, 200), (200, 300)]
     assert all(seg["finished"] for seg in meta["segments"])
     assert meta["wall_seconds_total"] == pytest.approx(sum(seg["seconds"] for seg in meta["segments"]), abs=0.2)
+    assert meta["training_seconds_total"] == pytest.approx(meta["wall_seconds_total"], abs=0.2)  # no pause
     assert meta["segments"][0]["machine"]["cpus"] >= 1
+
+
+def test_a_long_gap_between_steps_counts_as_paused_not_as_training(tmp_path, monkeypatch):
+    from harness import train as train_module
+    from harness.train import TrainingRecord
+
+    clock = iter([0.0, 1.0, 2.0, 1002.0, 1003.0])  # monotonic time at construction, then at each step
+    monkeypatch.setattr(train_module.time, "monotonic", lambda: next(clock))
+    record = TrainingRecord(tmp_path, None)
+    for _ in range(4):
+        record.tick()
+    record.write(40)
+    meta = json.loads((tmp_path / "training.json").read_text())
+    assert meta["segments"][0]["paused_seconds"] == 1000.0  # the one gap over PAUSE_S; the 1 s ones are steps
+    assert meta["training_seconds_total"] == pytest.approx(meta["wall_seconds_total"] - 1000.0)
 
 
 def test_a_killed_segment_counts_up_to_the_checkpoint_it_is_resumed_from(tmp_path):
