@@ -36,17 +36,16 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     lines = [f"# Results of `{meta.get('suite', '?')}` at scale `{meta.get('scale', '?')}`", "",
              f"{len(results)} episodes from `{run_dir}` (`results.jsonl` here). "
              f"Regenerate with `harness tables {out} --out {out}`.", ""]
+    resume = f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume --out {run_dir}`"
     planned = {j["id"] for j in plan_data.get("jobs", [])}
     finished = planned & {r["id"] for r in results}
     if planned and len(finished) < len(planned):
         lines += [f"**A partial run: {len(finished):,} of its {len(planned):,} planned episodes.** Episodes run "
-                  "episode index first, so every table has about the same n (given in every cell); "
-                  f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume "
-                  f"--out {run_dir}` runs the rest.", ""]
+                  f"episode index first, so every table has about the same n (given in every cell); {resume} "
+                  "runs the rest.", ""]
     from harness.policies import stale_policy
 
     skipped = set(plan_data.get("skipped_stale", []))
-    resume = f"`harness run {meta.get('suite', 'SUITE')} --scale {meta.get('scale', 'SCALE')} --resume --out {run_dir}`"
     for policy, why in plan_data.get("stale_policies", {}).items():
         if stale_policy(policy) is None:  # the plan is the run's, the policy may have been retrained since
             rows = ("its episodes were left out (`--skip-stale`)" if policy in skipped

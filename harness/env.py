@@ -295,8 +295,13 @@ def extended_observation(obs: np.ndarray, zoom_frac: float, last_action: Optiona
     onehot = np.zeros(len(PTZCommand), np.float32)
     if last_action is not None:
         onehot[int(last_action)] = 1.0
-    detected = float(obs[2] > 0)
-    return np.concatenate([np.asarray(obs, np.float32), [detected, zoom_frac], onehot]).astype(np.float32)
+    return np.concatenate([_state_detected_zoom(obs, zoom_frac), onehot]).astype(np.float32)
+
+
+def _state_detected_zoom(obs: np.ndarray, zoom_frac: float) -> np.ndarray:
+    """``[s_x, s_y, s_a, detected, zoom]``: the features every extended observation starts with."""
+    obs = np.asarray(obs, np.float32)
+    return np.concatenate([obs, [float(obs[2] > 0), zoom_frac]]).astype(np.float32)
 
 
 class PTZExtendedEnv(PTZEnv):
@@ -381,8 +386,7 @@ def turned_observation(obs: np.ndarray, info: dict, last_action: Optional[int] =
     :param info: the env's info for that observation (``zoom_frac``, ``pan_from_start``, ``tilt_from_start``).
     :param last_action: not used; the argument keeps the signature of the other builders.
     """
-    obs = np.asarray(obs, np.float32)
-    return np.concatenate([obs, [float(obs[2] > 0), info["zoom_frac"]], _turned_fraction(info)]).astype(np.float32)
+    return np.concatenate([_state_detected_zoom(obs, info["zoom_frac"]), _turned_fraction(info)]).astype(np.float32)
 
 
 class PTZTurnedEnv(PTZEnv):
