@@ -23,7 +23,8 @@ from scenes.spec import CameraSpec, random_scenario
 from .base import VEHICLE
 from .evaluate import _iou, confidence_by_height, save_figure
 
-__all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves", "background_false_positives"]
+__all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves", "background_views", "background_false_positives",
+           "false_positive_sheet"]
 
 
 @dataclass(frozen=True)
@@ -92,17 +93,17 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
     return out
 
 
-def background_false_positives(detectors: dict, n: int = 200, seed: int = 0, score: float = 0.5, world=None) -> dict:
-    """Share of background-only views (sky, buildings, trees, road; no vehicle or decoy in view) in which
-    a detector puts a ``vehicle`` box of ``score`` or more, any time of day and weather.
+def background_views(n: int = 200, seed: int = 0, world=None) -> list[tuple]:
+    """Background-only views: the camera turned away from the target (1.5-8 fields of view), any time of
+    day, weather and zoom; a view in which any object is still visible is dropped.
 
-    :returns: ``{detector name: {"views": n, "with_vehicle_box": k, "rate": k / n}}``
+    :returns: ``[(scenario, rgb frame), ...]`` (fewer than ``n`` where views were dropped)
     """
     from scenes.world import World
 
     camera = CameraSpec()
     world = world or World(camera)
-    frames = []
+    views = []
     for i in tqdm(range(n), desc="background views", unit="view"):
         rng = np.random.default_rng([seed, 99, i])
         zoom = float(math.exp(rng.uniform(0.0, math.log(camera.zoom_max))))
@@ -114,11 +115,57 @@ def background_false_positives(detectors: dict, n: int = 200, seed: int = 0, sco
         spec = spec.model_copy(update={"initial_pan_deg": pan + away, "initial_tilt_deg": float(rng.uniform(-10, 8))})
         frame = world.initialize(spec)
         if not any(o.visible_fraction > 0 for o in frame.objects):
-            frames.append(frame.rgb)
+            views.append((spec, frame.rgb))
+    return views
+
+
+def background_false_positives(detectors: dict, n: int = 200, seed: int = 0, score: float = 0.5, world=None,
+                               sheet_dir: Path | str | None = None) -> dict:
+    """Share of background-only views (sky, buildings, trees, road; no vehicle or decoy in view) in which
+    a detector puts a ``vehicle`` box of ``score`` or more, any time of day and weather.
+
+    :param sheet_dir: where given, write ``NAME_false_positives.png`` there for each detector with a hit:
+        the views it fired on, its best vehicle box drawn, with score, hour and zoom.
+    :returns: ``{detector name: {"views": n, "with_vehicle_box": k, "rate": k / n, "hits": [...]}}``,
+        each hit ``{"view", "score", "box", "hour", "zoom"}``
+    """
+    views = background_views(n, seed, world)
+    frames = [rgb for _, rgb in views]
     out = {}
     for name, det in detectors.items():
-        hits = sum(bool(len(d.of_class(VEHICLE)) and d.of_class(VEHICLE).scores.max() >= score) for d in det.detect_batch(frames))
-        out[name] = {"views": len(frames), "with_vehicle_box": int(hits), "rate": hits / max(len(frames), 1)}
+        hits = []
+        for k, d in enumerate(det.detect_batch(frames)):
+            v = d.of_class(VEHICLE)
+            if len(v) and v.scores.max() >= score:
+                j = int(np.argmax(v.scores))
+                spec = views[k][0]
+                hits.append({"view": k, "score": round(float(v.scores[j]), 3), "box": [round(float(c), 1) for c in v.boxes[j]],
+                             "hour": spec.hour, "zoom": round(spec.initial_zoom, 2)})
+        out[name] = {"views": len(frames), "with_vehicle_box": len(hits), "rate": len(hits) / max(len(frames), 1), "hits": hits}
+        if sheet_dir is not None and hits:
+            false_positive_sheet(frames, hits, Path(sheet_dir) / f"{name}_false_positives.png")
+    return out
+
+
+def false_positive_sheet(frames: list, hits: list[dict], out: Path | str, columns: int = 4) -> Path:
+    """A contact sheet of the background views a detector fired on (:func:`background_false_positives`'s hits)."""
+    import cv2
+
+    tiles = []
+    for h in hits:
+        img = np.ascontiguousarray(frames[h["view"]][..., :3])
+        x0, y0, x1, y1 = (int(round(c)) for c in h["box"])
+        cv2.rectangle(img, (x0, y0), (x1, y1), (255, 0, 0), 2)
+        label = f"vehicle {h['score']:.2f}  {h['hour']:04.1f} h  zoom {h['zoom']:.1f}"
+        cv2.putText(img, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(img, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 0), 1, cv2.LINE_AA)
+        tiles.append(img)
+    while len(tiles) % columns:
+        tiles.append(np.zeros_like(tiles[0]))
+    sheet = np.vstack([np.hstack(tiles[i:i + columns]) for i in range(0, len(tiles), columns)])
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
     return out
 
 

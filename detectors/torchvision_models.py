@@ -257,7 +257,7 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
             opt.step()
             sched.step()
             losses.append(float(loss))
-            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}", refresh=False)  # drawn at the bar's interval, not every batch
         torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "epoch": epoch}, last)
         with log.open("a") as f:
             f.write(json.dumps({"epoch": epoch + 1, "loss": float(np.mean(losses)), "seconds": round(time.time() - t0, 1)}) + "\n")

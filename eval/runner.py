@@ -246,8 +246,8 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     bar = tqdm(total=len(jobs) - len(skipped), initial=len(jobs) - len(skipped) - len(todo), desc=f"{suite.name} ({scale})", unit="episode")
     for result in stream:
         _append(results_path, result)
+        bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}", refresh=False)  # drawn by update()
         bar.update(1)
-        bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}")
     bar.close()
     timing = {"seconds": round(time.time() - t0, 1), "episodes_run": len(todo), "episodes_total": len(jobs),
               "episodes_skipped_stale": len(skipped),

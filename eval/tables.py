@@ -393,17 +393,28 @@ def table4(results, suite: str = "ablation", primary: str | None = None) -> Tabl
 
 
 def cross_domain(results, suite: str = "cross-domain", primary: str | None = None) -> Table | None:
+    """Final confidence and success per domain for every policy, then each other learned policy (the
+    daylight-only one) minus the primary (all-conditions) one, paired by episode: what training in
+    daylight alone costs, or gains, in each domain."""
     res = [r for r in results if r["suite"] == suite]
     if not res:
         return None
     pols = _policies(res, suite)
-    header = ["domain"] + [f"{p}: final confidence" for p in pols] + [f"{p}: success" for p in pols]
+    main = _primary(pols, primary)
+    others = [p for p in pols if p not in BASELINES and p != main and "seeds)" not in p] if main else []
+    conf, success = (lambda r: r["final_conf"]), (lambda r: float(r["success"]))
+    header = (["domain"] + [f"{p}: final confidence" for p in pols] + [f"{p}: success" for p in pols]
+              + [f"{what}: {o} − {main} [95% CI]" for what in ("final confidence", "success") for o in others])
     t = Table("cross_domain", "Cross-domain: daylight vs night, fog and snow", header)
     for c in _cells(res, suite):
         row = [c]
-        row += [_pstat(res, p, pols, lambda r: r["final_conf"], cell=c).fmt() for p in pols]
-        row += [_pstat(res, p, pols, lambda r: float(r["success"]), cell=c).fmt(pct=True) for p in pols]
+        row += [_pstat(res, p, pols, conf, cell=c).fmt() for p in pols]
+        row += [_pstat(res, p, pols, success, cell=c).fmt(pct=True) for p in pols]
+        row += [diff_ci(_per_episode(res, o, pols, value, cell=c), _per_episode(res, main, pols, value, cell=c), pct=pct)
+                for value, pct in ((conf, False), (success, True)) for o in others]
         t.rows.append(row)
+    if others:
+        t.notes.append(_SIGNIFICANCE_NOTE.replace("the baseline", f"{main}"))
     return t
 
 

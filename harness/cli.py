@@ -153,14 +153,48 @@ def detectors_curves(
     dets = {name: make_detector(name) for name in names}
     world = World()  # one SAPIEN scene for both measurements
     curves = condition_curves(dets, n=n, seed=seed, world=world)
-    background = background_false_positives(dets, n=5 * n, seed=seed, world=world)
     out = out or Path("runs/curves/confidence_by_condition.png")
+    background = background_false_positives(dets, n=5 * n, seed=seed, world=world, sheet_dir=out.parent)
     path = plot_condition_curves(curves, out)
     out.with_suffix(".json").write_text(json.dumps(
         {"n_per_condition": n, "seed": seed, "curves": curves, "background_false_positives": background}, indent=1))
-    for name, b in background.items():
-        Console().print(f"{name}: a vehicle box of 0.5+ in {b['with_vehicle_box']}/{b['views']} background-only views ({b['rate']:.1%})")
+    _print_false_positives(background, out.parent)
     Console().print(f"wrote {path} and {out.with_suffix('.json')}")
+
+
+def _print_false_positives(background: dict, sheet_dir: Path, score: float = 0.5) -> None:
+    for name, b in background.items():
+        sheet = f" (views: {sheet_dir / f'{name}_false_positives.png'})" if b["hits"] else ""
+        Console().print(f"{name}: a vehicle box of {score:g}+ in {b['with_vehicle_box']}/{b['views']} "
+                        f"background-only views ({b['rate']:.1%}){sheet}")
+
+
+@detectors_app.command("false-positives")
+def detectors_false_positives(
+    detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),
+    weights: Optional[Path] = typer.Option(None, help="weights for the one --detector given (a candidate not yet shipped, "
+                                           "e.g. runs/detectors/frcnn/best.pt with --detector frcnn)"),
+    n: int = typer.Option(200, min=1, help="views to render (those with an object still in sight are dropped)"),
+    seed: int = typer.Option(0, min=0),
+    score: float = typer.Option(0.5, min=0.0, max=1.0, help="a vehicle box this sure or surer counts"),
+    out: Path = typer.Option(Path("runs/false-positives"), help="folder for NAME_false_positives.png and results.json"),
+) -> None:
+    """Count vehicle boxes on background-only views (sky, buildings, trees, road), and show the views each detector fired on."""
+    from detectors.curves import background_false_positives
+    from detectors.registry import make_detector
+
+    names = detector or ["yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx"]
+    if weights is not None:
+        if len(names) != 1:
+            raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
+        if not weights.is_file():
+            raise UserError(f"--weights {weights}: no such file")
+    dets = {name: make_detector(name, **({"weights": str(weights)} if weights else {})) for name in names}  # DetectorError: exit 2
+    background = background_false_positives(dets, n=n, seed=seed, score=score, sheet_dir=out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({"n": n, "seed": seed, "score": score, "weights": str(weights) if weights else None,
+                                                  "background_false_positives": background}, indent=1))
+    _print_false_positives(background, out, score)
 
 
 @detectors_app.command("list")

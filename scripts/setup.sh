@@ -78,6 +78,8 @@ export PATH="$VENV/bin:$DEPS/bin:$PATH"
 export YOLO_OFFLINE=1
 export YOLO_CONFIG_DIR="$ROOT/.cache/ultralytics"
 export MPLBACKEND=Agg
+# a progress bar written to a log (not a terminal) redraws every 0.1 s and floods it: every 30 s there
+[ -t 2 ] || export TQDM_MININTERVAL="${TQDM_MININTERVAL:-30}"
 mkdir -p "$YOLO_CONFIG_DIR"
 
 # --- 4. derived weights ------------------------------------------------------------------

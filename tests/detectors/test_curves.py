@@ -1,5 +1,6 @@
 """Confidence-by-condition curves and the background false-positive count, on stub detectors."""
 
+import cv2
 import numpy as np
 
 from detectors.base import Detections, Detector
@@ -32,8 +33,15 @@ def test_condition_curves_bin_every_centred_view(world, tmp_path):
     assert path.stat().st_size > 5_000
 
 
-def test_background_views_count_vehicle_boxes(world):
-    got = background_false_positives({"always": _Fixed(0.9), "never": _Fixed(None), "unsure": _Fixed(0.3)}, n=4, seed=2, world=world)
+def test_background_views_count_vehicle_boxes(world, tmp_path):
+    got = background_false_positives({"always": _Fixed(0.9), "never": _Fixed(None), "unsure": _Fixed(0.3)}, n=4, seed=2,
+                                     world=world, sheet_dir=tmp_path)
     views = got["always"]["views"]
     assert views >= 1 and got["always"]["with_vehicle_box"] == views and got["always"]["rate"] == 1.0
     assert got["never"]["with_vehicle_box"] == 0 and got["unsure"]["with_vehicle_box"] == 0  # below 0.5 is no box
+    hit = got["always"]["hits"][0]
+    assert hit["view"] == 0 and hit["score"] == 0.9 and hit["box"] == [0.0, 0.0, 320.0, 240.0]
+    # a sheet of the views fired on, for the detector that fired only; 4 tiles a row
+    assert [p.name for p in tmp_path.iterdir()] == ["always_false_positives.png"]
+    sheet = cv2.imread(str(tmp_path / "always_false_positives.png"))
+    assert sheet.shape == (240 * -(-views // 4), 320 * 4, 3)

@@ -248,3 +248,18 @@ def test_attempts_table_compares_each_variant_with_the_primary_policy():
     assert near[4].startswith("+0.0 [+0.0, +0.0] ")  # no effect: no star
     assert pooled[0] == "all scenes" and "n=8/8" in pooled[4] and pooled[4].startswith("+50.0")
     assert pooled[5].startswith("+48.5") and pooled[5].split(" (")[0].endswith("*")  # servo − dqn over both scenes
+
+
+def test_cross_domain_table_compares_the_daylight_policy_with_the_all_conditions_one():
+    rs = []
+    for cell, day_ok in (("day", [True, True, True]), ("fog", [False, False, True])):
+        for ep, ok in enumerate(day_ok):
+            rs.append(_rec("cross-domain", cell, "dqn-day", ep, success=ok, final_conf=0.95 if ok else 0.40))
+            rs.append(_rec("cross-domain", cell, "dqn", ep, success=True, final_conf=0.95))
+            rs.append(_rec("cross-domain", cell, "servo", ep, success=False, final_conf=0.5))
+    t = {t.key: t for t in build_tables(rs)}["cross_domain"]
+    assert t.header[-2:] == ["final confidence: dqn-day − dqn [95% CI]", "success: dqn-day − dqn [95% CI]"]
+    day, fog = {r[0]: r for r in t.rows}["day"], {r[0]: r for r in t.rows}["fog"]
+    assert day[-2] == "+0.000 [+0.000, +0.000] (paired, n=3/3)" and day[-1].startswith("+0 pp")
+    assert fog[-2].startswith("-0.367 [") and fog[-1].startswith("-67 pp [")
+    assert "minus dqn" in t.notes[-1]

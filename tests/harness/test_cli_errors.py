@@ -22,6 +22,15 @@ def test_unknown_detector(capsys, tmp_path):
     _fails_with(capsys, ["train", "detector=yolo9000", f"out={tmp_path / 't'}"], "unknown detector")
 
 
+def test_false_positive_count_checks_its_detectors_and_weights(capsys, tmp_path):
+    out = ["--out", str(tmp_path / "fp")]
+    _fails_with(capsys, ["detectors", "false-positives", "--detector", "frcnn-onxx", *out], "unknown detector", "did you mean 'frcnn-onnx'")
+    _fails_with(capsys, ["detectors", "false-positives", "--weights", str(tmp_path / "w.pt"), *out], "exactly one --detector", "got 3")
+    _fails_with(capsys, ["detectors", "false-positives", "--detector", "frcnn", "--weights", str(tmp_path / "w.pt"), *out],
+                "no such file", "w.pt")
+    assert not (tmp_path / "fp").exists()  # nothing rendered or written
+
+
 def test_unknown_policy_and_suite(capsys, tmp_path):
     _fails_with(capsys, ["run", "smoke", "--policy", "dqm", "--out", str(tmp_path / "r")], "unknown policy", "did you mean")
     _fails_with(capsys, ["run", "smokee", "--out", str(tmp_path / "r")], "unknown suite", "did you mean 'smoke'")
