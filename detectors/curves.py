@@ -153,10 +153,10 @@ def false_positive_sheet(frames: list, hits: list[dict], out: Path | str, column
 
     tiles = []
     for h in hits:
-        img = np.ascontiguousarray(frames[h["view"]][..., :3])
+        img = np.array(frames[h["view"]][..., :3])  # a copy: the frames are shared by every detector's sheet
         x0, y0, x1, y1 = (int(round(c)) for c in h["box"])
         cv2.rectangle(img, (x0, y0), (x1, y1), (255, 0, 0), 2)
-        label = f"vehicle {h['score']:.2f}  {h['hour']:04.1f} h  zoom {h['zoom']:.1f}"
+        label = f"vehicle {h['score']:.2f}, hour {h['hour']:.1f}, zoom {h['zoom']:.1f}"
         cv2.putText(img, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(img, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 0), 1, cv2.LINE_AA)
         tiles.append(img)

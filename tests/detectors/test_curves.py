@@ -45,3 +45,14 @@ def test_background_views_count_vehicle_boxes(world, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["always_false_positives.png"]
     sheet = cv2.imread(str(tmp_path / "always_false_positives.png"))
     assert sheet.shape == (240 * -(-views // 4), 320 * 4, 3)
+
+
+def test_false_positive_sheet_leaves_the_frames_as_they_were(tmp_path):
+    from detectors.curves import false_positive_sheet
+
+    frames = [np.full((240, 320, 3), 40, np.uint8) for _ in range(5)]
+    hits = [{"view": i, "score": 0.6, "box": [10, 10, 100, 80], "hour": 22.0, "zoom": 1.5} for i in (0, 3)]
+    sheet = cv2.imread(str(false_positive_sheet(frames, hits, tmp_path / "s.png")))
+    assert sheet.shape == (240, 4 * 320, 3) and sheet[:, 640:].max() == 0  # two views, two empty tiles
+    assert sheet[80, 50].tolist() == [0, 0, 255]  # the box (its lower edge), red in BGR
+    assert all((f == 40).all() for f in frames)
