@@ -125,6 +125,10 @@ def detectors_dataset(
     Console().print(f"wrote {path}")
 
 
+#: the detectors the project trains and ships weights for, as the env runs them (ONNX Runtime)
+_SHIPPED_DETECTORS = ("yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx")
+
+
 @detectors_app.command("curves")
 def detectors_curves(
     out: Optional[Path] = typer.Option(None, help="PNG to write (default: detectors/weights/confidence_vs_height.png, "
@@ -147,7 +151,7 @@ def detectors_curves(
         return
     from detectors.curves import background_false_positives, condition_curves, plot_condition_curves
 
-    names = detector or ["yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx"]
+    names = detector or list(_SHIPPED_DETECTORS)
     from scenes.world import World
 
     dets = {name: make_detector(name) for name in names}
@@ -173,7 +177,7 @@ def _print_false_positives(background: dict, sheet_dir: Path, score: float = 0.5
 def detectors_false_positives(
     detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),
     weights: Optional[Path] = typer.Option(None, help="weights for the one --detector given (a candidate not yet shipped, "
-                                           "e.g. runs/detectors/frcnn/best.pt with --detector frcnn)"),
+                                           "e.g. --detector frcnn-onnx --weights runs/detectors/frcnn/frcnn.onnx)"),
     n: int = typer.Option(200, min=1, help="views to render (those with an object still in sight are dropped)"),
     seed: int = typer.Option(0, min=0),
     score: float = typer.Option(0.5, min=0.0, max=1.0, help="a vehicle box this sure or surer counts"),
@@ -183,7 +187,7 @@ def detectors_false_positives(
     from detectors.curves import background_false_positives
     from detectors.registry import make_detector
 
-    names = detector or ["yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx"]
+    names = detector or list(_SHIPPED_DETECTORS)
     if weights is not None:
         if len(names) != 1:
             raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
