@@ -10,6 +10,7 @@ evaluation callback, and the final ``policy.zip`` beside ``config.yaml``.
 from __future__ import annotations
 
 import json
+import re
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -561,6 +562,8 @@ def ship_policy(run_dir: Path, name: str, command: str, checkpoint: Optional[Pat
             "detector_versions": sorted({s["detector_version"] for s in record.get("segments", []) if s.get("detector_version")})}
     if checkpoint is not None:
         card["checkpoint"] = {"file": Path(checkpoint).name, **(selection or {})}
+        # the policy's own steps (SB3 names checkpoints dqn_N_steps.zip); the run's are in "training"
+        card["num_timesteps"] = int(re.fullmatch(r".*_(\d+)_steps\.zip", Path(checkpoint).name).group(1))
     from stable_baselines3 import DQN
 
     from .inspect_policy import plot_action_map

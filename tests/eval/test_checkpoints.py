@@ -87,12 +87,13 @@ def test_cli_names_what_is_wrong_and_ships_the_best(tmp_path, monkeypatch, capsy
     assert e.value.code == 2 and "no checkpoints" in " ".join(capsys.readouterr().err.split())
 
     run = _run(tmp_path, [(10, 6), (20, 6)])
-    (run / "training.json").write_text(json.dumps({"num_timesteps": 20, "segments": []}))
+    (run / "training.json").write_text(json.dumps({"num_timesteps": 25, "segments": []}))  # the run went on past its last checkpoint
     monkeypatch.setattr(policies, "POLICIES_DIR", tmp_path / "shipped")
     argv = ["select-checkpoint", str(run), "--episodes", "2", "--max-steps", "4", "--ship", "mini"]
     monkeypatch.setattr(sys, "argv", ["harness", *argv])  # the card records the command line
     main(argv)
     card = json.loads((tmp_path / "shipped" / "mini" / "card.json").read_text())
     assert card["checkpoint"]["file"] == "dqn_20_steps.zip" and card["checkpoint"]["episodes"] == 2
+    assert card["num_timesteps"] == 20 and card["training"]["num_timesteps"] == 25  # the policy's steps, and the run's
     assert card["command"] == "harness " + " ".join(argv)
     assert "selection.md" in capsys.readouterr().out
