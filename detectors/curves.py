@@ -157,8 +157,9 @@ def false_positive_sheet(frames: list, hits: list[dict], out: Path | str, column
         x0, y0, x1, y1 = (int(round(c)) for c in h["box"])
         cv2.rectangle(img, (x0, y0), (x1, y1), (255, 0, 0), 2)
         label = f"vehicle {h['score']:.2f}, hour {h['hour']:.1f}, zoom {h['zoom']:.1f}"
-        cv2.putText(img, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(img, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 0), 1, cv2.LINE_AA)
+        (w, h_txt), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.42, 1)
+        cv2.rectangle(img, (0, 0), (w + 8, h_txt + 8), (0, 0, 0), -1)  # a dark band: readable on snow and sky
+        cv2.putText(img, label, (4, h_txt + 3), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 0), 1, cv2.LINE_AA)
         tiles.append(img)
     while len(tiles) % columns:
         tiles.append(np.zeros_like(tiles[0]))
