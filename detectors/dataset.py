@@ -58,7 +58,8 @@ def labels_of(
 ) -> list[tuple[int, tuple[float, float, float, float]]]:
     """(class id, xyxy box) for every object a person could see in the frame.
 
-    Tiny, mostly truncated and fog-hidden objects are left unlabelled.
+    Tiny, fog-hidden and mostly hidden objects (behind a tree, past the frame edge: under
+    ``min_visible`` of them in view) are left unlabelled.
     """
     out = []
     for o in frame.objects:

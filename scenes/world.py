@@ -17,6 +17,7 @@ import os
 import time
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -31,7 +32,7 @@ from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, Sce
 from .vehicles import Model, build_model
 from .errors import UserError
 
-__all__ = ["World", "WorldState", "Frame", "GroundTruth", "RenderDeviceError", "render_device_summary"]
+__all__ = ["World", "WorldState", "Frame", "GroundTruth", "side_fill", "RenderDeviceError", "render_device_summary"]
 
 #: where World.render's time goes (see World.timings): scene set-up and lights in Python,
 #: SAPIEN's render, reading the pictures back, the sky/weather/sensor composite, ground truth
@@ -59,7 +60,10 @@ class GroundTruth:
     name: str  # model name, e.g. "sedan" or "cutout"
     cls: str  # "vehicle" or "decoy"
     box: tuple[float, float, float, float]  # tight xyxy pixel box from segmentation
-    visible_fraction: float  # share of the projected extent inside the frame and not occluded
+    visible_fraction: float
+    """share of the object the camera sees: visible pixels over its projected convex outline's area times
+    the share of that outline its silhouette fills (:func:`side_fill`); lower when occluded or cut by the
+    frame edge, and about 1 (0.95-1) in full view"""
     pixels: int
     distance_m: float
     is_target: bool
@@ -78,6 +82,30 @@ class Frame:
         return next((o for o in self.objects if o.is_target), None)
 
 
+
+def side_fill(meshes: dict, px_per_m: float = 100.0) -> float:
+    """The share of a model's convex outline that its silhouette fills, seen from the side.
+
+    A car seen from the mast is seen from about the side, and its silhouette fills 0.7-0.9 of
+    its convex outline (a pickup's open bed least); :class:`GroundTruth` divides by this so that a
+    vehicle in full view counts as fully visible. Rasterised once per model, orthographically.
+
+    :param meshes: the model's ``{role: (vertices, normals, uvs, triangles)}`` (:meth:`Model.meshes`).
+    :param px_per_m: raster resolution.
+    """
+    verts, tris, offset = [], [], 0
+    for v, _, _, t in meshes.values():
+        verts.append(np.asarray(v, float)[:, [0, 2]])  # along the length and up: the side view
+        tris.append(np.asarray(t) + offset)
+        offset += len(v)
+    pts = np.concatenate(verts)
+    pts = (pts - pts.min(axis=0)) * px_per_m
+    w, h = (pts.max(axis=0) + 2).astype(int)
+    mask = np.zeros((h, w), np.uint8)
+    for tri in np.round(pts[np.concatenate(tris)] * 16).astype(np.int32):  # 4 bits of sub-pixel precision
+        cv2.fillConvexPoly(mask, tri, 1, cv2.LINE_8, 4)
+    return float(np.count_nonzero(mask) / cv2.contourArea(cv2.convexHull(pts.astype(np.float32))))
+
 @dataclass
 class _Instance:
     model: Model
@@ -88,6 +116,7 @@ class _Instance:
     corners: np.ndarray  # (8, 3) model-frame bounding box corners
     render_body: object = None  # disabled while the model is not in the scenario: not drawn at all
     hull: np.ndarray | None = None  # model-frame convex-hull vertices: what its sun shadow needs
+    hull_fill: float = 1.0  # share of its convex outline its silhouette fills, seen from the side
 
     def show(self, visible: bool) -> None:
         if visible != self.render_body.is_enabled:
@@ -227,7 +256,8 @@ class World:
         hx, hy = model.length / 2, model.width / 2
         corners = np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, model.height)])
         hull = hull_vertices(np.concatenate([m[0] for m in meshes.values()]))
-        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body, hull)
+        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body, hull,
+                         side_fill(meshes))
         inst.show(False)
         return inst
 
@@ -498,24 +528,20 @@ class World:
         self.timings = dict.fromkeys((*_RENDER_STAGES, "frames"), 0.0)
 
     def _ground_truth(self, seg: np.ndarray) -> list[GroundTruth]:
-        h, w = seg.shape
         k = fog_coefficient(self.spec.weather)
         found = []
         for inst, _, is_target in self._active:
-            x, y, yaw = inst.pose_xyyaw
-            c, s = math.cos(yaw), math.sin(yaw)
-            rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-            world_corners = inst.corners @ rot.T + np.array([x, y, 0.0])
-            uv = self.ptz.project(world_corners)
-            if np.isnan(uv).any():
+            x, y, _ = inst.pose_xyyaw
+            outline = self.ptz.project(model_to_world(inst.hull, inst.pose_xyyaw))
+            if np.isnan(outline).any():
                 continue
-            full = (uv[:, 0].max() - uv[:, 0].min()) * (uv[:, 1].max() - uv[:, 1].min())
-            cu = np.clip(uv[:, 0], 0, w)
-            cv = np.clip(uv[:, 1], 0, h)
-            inside = (cu.max() - cu.min()) * (cv.max() - cv.min())
             ys, xs = np.nonzero(seg == inst.seg_id)
             if len(xs) == 0:
                 continue
+            # What the camera would see of it with nothing in the way and an unbounded frame: its convex
+            # outline, as much of it as its silhouette fills; the visible pixels are counted against that
+            # (occluders and the frame edge alike).
+            full = cv2.contourArea(cv2.convexHull(outline.astype(np.float32))) * inst.hull_fill
             box = (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
             dist = float(np.linalg.norm(np.array([x, y, 0.8]) - self.ptz.position()))
             found.append(
@@ -523,7 +549,7 @@ class World:
                     name=inst.model.name,
                     cls="decoy" if inst.model.is_decoy else "vehicle",
                     box=box,
-                    visible_fraction=float(inside / full) if full > 0 else 0.0,
+                    visible_fraction=min(1.0, len(xs) / full) if full > 0 else 0.0,
                     pixels=int(len(xs)),
                     distance_m=dist,
                     is_target=is_target,

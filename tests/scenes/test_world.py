@@ -58,6 +58,7 @@ def test_every_vehicle_type_has_a_box(world, name):
     t = f.target
     assert t is not None and t.cls == "vehicle" and t.name == name
     assert t.box[2] > t.box[0] and t.box[3] > t.box[1] and t.pixels > 50
+    assert t.visible_fraction > 0.9  # in full view: its silhouette, not its convex outline, is the whole
 
 
 @pytest.mark.parametrize("kind", DECOY_TYPES)
@@ -67,6 +68,48 @@ def test_every_decoy_has_a_box(world, kind):
     f = world.initialize(spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt, "initial_zoom": 3.0}))
     decoys = [o for o in f.objects if o.cls == "decoy"]
     assert len(decoys) == 1 and decoys[0].name == kind and decoys[0].pixels > 50
+
+
+def test_visible_fraction_counts_the_frame_edge(world):
+    spec = centred(route="near", vehicle_type="sedan", initial_zoom=2.0)
+    t = world.initialize(spec).target
+    assert t.visible_fraction > 0.9
+    pan, tilt = look_at_angles(world.ptz.position(), [*route_for(spec).pose(0.0)[:2], 0.8])
+    half_fov = np.degrees(world.ptz.hfov_rad()) / 2
+    cut = world.initialize(spec.model_copy(update={"initial_pan_deg": pan + half_fov, "initial_tilt_deg": tilt})).target
+    assert 0.3 < cut.visible_fraction < 0.7, cut.visible_fraction  # about half of it past the edge
+
+
+def test_visible_fraction_counts_what_a_tree_hides(world):
+    """A car on the far road seen past the rim of a tree's canopy: in the frame, but partly hidden."""
+    eye = world.ptz.position()
+    hidden = []
+    for along in np.arange(-150.0, 150.0, 1.0):
+        spec = centred(route="far", along_m=float(along), initial_zoom=2.0)
+        x, y, _ = route_for(spec).pose(0.0)
+        sight = np.array([x, y, 0.8]) - eye
+        length = np.linalg.norm(sight)
+        for cx, cy, cz, r in world._static.canopies:
+            t = (np.array([cx, cy, cz]) - eye) @ sight / length
+            miss = np.linalg.norm(eye + t * sight / length - [cx, cy, cz])
+            if 0 < t < length - 5 and 0.6 * r < miss < 0.9 * r:  # the line of sight grazes the canopy
+                hidden.append(spec)
+    seen = [world.initialize(spec).target for spec in hidden[:6]]
+    partly = [t for t in seen if t is not None and 0.02 < t.visible_fraction < 0.8]
+    assert partly, [None if t is None else t.visible_fraction for t in seen]
+    for t in partly:  # the frame edge cuts nothing: what is missing, the tree hides
+        assert 0 < t.box[0] and t.box[2] < world.ptz.spec.width and 0 < t.box[1] and t.box[3] < world.ptz.spec.height
+
+
+def test_side_fill_of_a_box_and_a_pickup():
+    from scenes.vehicles import build_model
+    from scenes.world import side_fill
+
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1]], float)
+    box = {"side": (square, None, None, np.array([[0, 1, 2], [0, 2, 3]]))}
+    assert side_fill(box) == pytest.approx(1.0, abs=0.03)
+    # a pickup's open bed leaves a notch in its outline
+    assert 0.6 < side_fill(build_model("pickup").meshes()) < side_fill(build_model("van").meshes()) < 1.0
 
 
 def test_vehicles_move_in_simulated_time(world):
