@@ -31,7 +31,7 @@ from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
 __all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "policy_version",
-           "split_policy_options", "stale_policy", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
+           "split_policy_options", "stale_policy", "BASELINES", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
 
@@ -50,6 +50,9 @@ class Policy(Protocol):
 
 class StaticPolicy:
     name = "static"
+    revision = 0
+    """bump when a change alters what a baseline does: a resumed run re-runs its recorded episodes
+    (:func:`policy_version`; revision 0 is the empty fingerprint that results recorded before revisions carry)"""
 
     def reset(self, seed: int | None = None) -> None:
         pass
@@ -60,6 +63,7 @@ class StaticPolicy:
 
 class RandomPolicy:
     name = "random"
+    revision = 0  # see StaticPolicy.revision
 
     def __init__(self, seed: int = 0):
         self.rng = np.random.default_rng(seed)
@@ -89,6 +93,7 @@ class ServoPolicy:
     """
 
     name = "servo"
+    revision = 0  # see StaticPolicy.revision
 
     def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6):
         self.camera = camera or CameraSpec()
@@ -161,6 +166,7 @@ class OraclePolicy(ServoPolicy):
     """
 
     name = "oracle"
+    revision = 0  # see StaticPolicy.revision (a subclass of servo: bump its own)
 
     def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6,
                  success_conf: float = 0.9, patience: int = 2, follow: str = "target"):
@@ -288,9 +294,11 @@ def _shipped() -> dict[str, str]:
     return {d.name.replace("_", "-"): d.name for d in sorted(POLICIES_DIR.iterdir()) if (d / "policy.zip").is_file()}
 
 
+#: the baselines by name: the policies that need no weights
+BASELINES = {p.name: p for p in (StaticPolicy, RandomPolicy, ServoPolicy, OraclePolicy)}
 #: name -> shipped DQN policies (folders under harness/shipped_policies/)
 _SHIPPED = _shipped()
-POLICY_NAMES = ("static", "random", "servo", "oracle", *_SHIPPED)
+POLICY_NAMES = (*BASELINES, *_SHIPPED)
 
 
 #: options a learned policy's name may carry after "@", with their types
@@ -305,7 +313,7 @@ def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
     if "@" not in name:
         return name, {}
     base, _, spec = name.partition("@")
-    if base in ("static", "random", "servo", "oracle"):
+    if base in BASELINES:
         raise PolicyError(f"policy {name!r}: options (@...) are for learned policies, not the baseline {base!r}")
     opts: dict[str, Any] = {}
     for item in spec.split(","):
@@ -322,13 +330,17 @@ def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
 
 
 def policy_version(name: str) -> str:
-    """A learned policy's weights fingerprint (first 12 hex digits of the SHA-256 of its ``policy.zip``); ``""`` for a baseline.
+    """A learned policy's weights fingerprint (first 12 hex digits of the SHA-256 of its ``policy.zip``);
+    for a baseline, its :attr:`StaticPolicy.revision` (``""`` for revision 0, else ``"rev<N>"``).
 
-    Results carry it, so a resumed run re-runs the episodes of a policy retrained since.
+    Results carry it, so a resumed run re-runs the episodes of a policy retrained or a baseline changed since.
     """
     import hashlib
 
     name, _ = split_policy_options(name)
+    if name in BASELINES:
+        revision = BASELINES[name].revision
+        return f"rev{revision}" if revision else ""
     if name in _SHIPPED:
         path = POLICIES_DIR / _SHIPPED[name] / "policy.zip"
     elif name.startswith("dqn:"):

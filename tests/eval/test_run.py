@@ -129,6 +129,22 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
     assert {r["policy_version"] for r in latest.values() if r["policy"] != "static"} == {policy_version(f"dqn:{weights}")} != {old}
 
 
+def test_resume_reruns_the_episodes_of_a_changed_baseline(tmp_path, monkeypatch):
+    from harness.policies import StaticPolicy, policy_version
+
+    suite = _distance_suite(tmp_path, [], episodes=2, max_steps=3)
+    out = tmp_path / "run"
+    run_suite(str(suite), out=out, log_episodes=False)
+    assert {r["policy_version"] for r in read_results(out)} == {""}  # revision 0
+    monkeypatch.setattr(StaticPolicy, "revision", 1)  # its behaviour changed
+    assert policy_version("static") == "rev1"
+    run_suite(str(suite), out=out, resume=True, log_episodes=False)
+    assert len((out / "results.jsonl").read_text().splitlines()) == 4
+    assert {r["policy_version"] for r in read_results(out)} == {"rev1"}
+    run_suite(str(suite), out=out, resume=True, log_episodes=False)  # nothing changed since: nothing runs
+    assert len((out / "results.jsonl").read_text().splitlines()) == 4
+
+
 def test_tables_follow_the_suite_not_the_order_episodes_were_rerun_in(tmp_path):
     from eval.report import write_report
     from harness.policies import POLICIES_DIR
