@@ -15,7 +15,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Optional
 
@@ -24,7 +24,7 @@ from scenes.errors import UserError
 from .episode import EpisodeJob, run_episode
 from .suite import SuiteError, SuiteSpec, cell_scenario, expand_suite, load_suite
 
-__all__ = ["plan_jobs", "read_results", "run_suite", "RunError"]
+__all__ = ["plan_jobs", "plan_run", "remaining", "read_results", "run_suite", "RunPlan", "RunError"]
 
 
 class RunError(UserError, RuntimeError):
@@ -165,19 +165,30 @@ def _ray_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
     yield from pool.map_unordered(lambda actor, job: actor.run.remote(job), jobs)
 
 
-def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
-              policy: Optional[str] = None, workers: int = 1, executor: str = "local", resume: bool = False,
-              log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None,
-              log_sample: Optional[int] = None, skip_stale: bool = False) -> Path:
-    """Run (or resume) a suite; returns the run folder.
+@dataclass
+class RunPlan:
+    """What a run (or a resumed one) will do: every planned episode, and those still to run."""
 
-    :param log_episodes: write an MCAP and a Rerun file per episode under ``RUN_DIR/episodes``.
-    :param log_sample: with ``log_episodes``, only for the first N episodes of each cell, policy and
-        detector (a paper-scale run's logs would be gigabytes; its results file holds every episode).
-    :param skip_stale: leave out the episodes of stale policies (trained against other detector
-        weights than the shipped ones), for a ``resume`` once they are retrained: a run that spans
-        sessions spends nothing on results it would throw away.
-    """
+    suite: SuiteSpec
+    members: list[SuiteSpec]
+    """the suite, or the suites a composite one (``paper``) names"""
+    meta: dict
+    """what identifies the run in ``run.json``: a resumed run must match it"""
+    jobs: list[EpisodeJob]
+    todo: list[EpisodeJob]
+    """not yet run by the current weights, episode index first"""
+    skipped: list[EpisodeJob]
+    """left out with ``skip_stale``"""
+    stale: dict[str, str]
+    """stale policy -> why"""
+    previous: dict[str, dict]
+    """the run's recorded results by episode id (the last line of each)"""
+
+
+def plan_run(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
+             policy: Optional[str] = None, executor: str = "local", resume: bool = False, log_episodes: bool = True,
+             log_sample: Optional[int] = None, skip_stale: bool = False) -> RunPlan:
+    """Check a run's arguments and plan it, writing nothing (the parameters are :func:`run_suite`'s)."""
     if log_sample is not None and log_sample < 0:
         raise SuiteError(f"--log-sample must be 0 or more, got {log_sample}")
     if scale not in ("quick", "paper"):
@@ -207,14 +218,13 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
         old = json.loads(meta_path.read_text())
         if {k: old.get(k) for k in meta} != meta:
             raise RunError(f"--resume: {run_dir} holds a different run ({old}); not mixing it with {meta}")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    meta_path.write_text(json.dumps(meta, indent=2))
     members = expand_suite(suite)
     log_dir = run_dir / "episodes" if log_episodes else None
     jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name, log_sample=log_sample)
+    previous = {r["id"]: r for r in read_results(run_dir)}
     # done: the same episode by the same weights (a policy or detector retrained since has its episodes run
     # again); a result written before detectors were fingerprinted counts as done by the current detector
-    done = {(r["id"], r.get("policy_version", ""), r.get("detector_version")) for r in read_results(run_dir)}
+    done = {(r["id"], r.get("policy_version", ""), r.get("detector_version")) for r in previous.values()}
     todo = [j for j in jobs if (j.id, j.policy_version, j.detector_version) not in done
             and (j.id, j.policy_version, None) not in done]
     # episode 0 of every cell, policy and detector first, then episode 1, ...: a run stopped part way
@@ -232,6 +242,64 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
         todo = [j for j in todo if j.policy not in stale]
         print(f"--skip-stale: {len(skipped)} episodes of {', '.join(sorted({j.policy for j in skipped}))} left for a "
               "--resume once they are retrained", file=sys.stderr)
+    return RunPlan(suite, members, meta, jobs, todo, skipped, stale, previous)
+
+
+def remaining(plan: RunPlan, workers: int = 1) -> tuple[list[dict], Optional[float]]:
+    """What a plan has left to run, by suite, policy and detector, with a time estimate.
+
+    An episode's time is guessed from the run's own recorded ones (``wall_s``: the same suite and
+    policy, else the same suite, else any); they were measured beside the run's other workers, so
+    the total is divided by ``workers``.
+
+    :returns: rows ``{suite, policy, detector, to_run, again, planned}`` (``again``: episodes recorded
+        by other weights or another baseline revision) and the estimated seconds (None: nothing recorded).
+    """
+    from collections import defaultdict
+
+    times: dict[tuple, list[float]] = defaultdict(list)
+    for r in plan.previous.values():
+        if "wall_s" in r:
+            for key in ((r["suite"], r["policy"]), (r["suite"],), ()):
+                times[key].append(float(r["wall_s"]))
+    planned = defaultdict(int)
+    for j in plan.jobs:
+        planned[(j.suite, j.policy, j.detector)] += 1
+    rows: dict[tuple, dict] = {}
+    seconds = 0.0
+    for j in plan.todo:
+        key = (j.suite, j.policy, j.detector)
+        row = rows.setdefault(key, {"suite": j.suite, "policy": j.policy, "detector": j.detector, "to_run": 0, "again": 0,
+                                    "planned": planned[key]})
+        row["to_run"] += 1
+        row["again"] += j.id in plan.previous
+        known = times.get((j.suite, j.policy)) or times.get((j.suite,)) or times.get(())
+        seconds += sum(known) / len(known) if known else 0.0
+    order = {key: i for i, key in enumerate(planned)}  # the plan's order: suite, cell, policy, detector
+    return sorted(rows.values(), key=lambda r: order[(r["suite"], r["policy"], r["detector"])]), \
+        (seconds / workers if times else None)
+
+
+def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
+              policy: Optional[str] = None, workers: int = 1, executor: str = "local", resume: bool = False,
+              log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None,
+              log_sample: Optional[int] = None, skip_stale: bool = False) -> Path:
+    """Run (or resume) a suite; returns the run folder.
+
+    :param log_episodes: write an MCAP and a Rerun file per episode under ``RUN_DIR/episodes``.
+    :param log_sample: with ``log_episodes``, only for the first N episodes of each cell, policy and
+        detector (a paper-scale run's logs would be gigabytes; its results file holds every episode).
+    :param skip_stale: leave out the episodes of stale policies (trained against other detector
+        weights than the shipped ones), for a ``resume`` once they are retrained: a run that spans
+        sessions spends nothing on results it would throw away.
+    """
+    plan = plan_run(suite_name, scale, out, detectors, policy, executor, resume, log_episodes, log_sample, skip_stale)
+    suite, members, meta, jobs, todo, skipped, stale = (plan.suite, plan.members, plan.meta, plan.jobs, plan.todo,
+                                                         plan.skipped, plan.stale)
+    run_dir = Path(out)
+    results_path = run_dir / "results.jsonl"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "run.json").write_text(json.dumps(meta, indent=2))
     (run_dir / "plan.json").write_text(json.dumps({"suites": [s.name for s in members], "episodes": len(jobs),
                                                    "stale_policies": stale,
                                                    "skipped_stale": sorted({j.policy for j in skipped}),

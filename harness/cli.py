@@ -492,6 +492,8 @@ def run(
                                     "detector weights) for a --resume once they are retrained"),
     tables_out: Optional[Path] = typer.Option(None, "--tables", help="folder for the tables and figures (default "
                                               "OUT/tables; OUT itself refreshes a committed results folder in place)"),
+    dry_run: bool = typer.Option(False, help="print what is left to run (by suite, policy and detector, and what runs "
+                                 "again for retrained weights) and a time estimate; run and write nothing"),
 ) -> None:
     """Run a named experiment suite, then write its tables and figures."""
     from eval.report import write_report
@@ -499,6 +501,9 @@ def run(
 
     out = out or Path("runs") / f"{suite}-{scale}"
     dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
+    if dry_run:
+        _print_remaining(suite, scale, out, dets, policy, workers, executor, resume, logs, log_sample, skip_stale)
+        return
     run_dir = run_suite(suite, scale=scale, out=out, detectors=dets, policy=policy, workers=workers, executor=executor,
                         resume=resume, log_episodes=logs, log_sample=log_sample, skip_stale=skip_stale)
     tables_dir = write_report(run_dir, tables_out or run_dir / "tables")
@@ -508,6 +513,29 @@ def run(
     print(f"tables:   {tables_dir / 'tables.md'} (and .csv, .tex, figures)")
     if logs:
         print(f"episodes: {run_dir / 'episodes'} (open with `harness view {run_dir / 'episodes'}`)")
+
+
+def _print_remaining(suite, scale, out, dets, policy, workers, executor, resume, logs, log_sample, skip_stale) -> None:
+    """``harness run --dry-run``: the plan's remaining episodes as a table, and the time they would take."""
+    from eval.runner import plan_run, remaining
+
+    plan = plan_run(suite, scale, out, dets, policy, executor, resume, logs, log_sample, skip_stale)
+    rows, seconds = remaining(plan, workers)
+    table = Table()
+    for col in ("suite", "policy", "detector", "to run", "of them again", "planned"):
+        table.add_column(col, justify="right" if col in ("to run", "of them again", "planned") else "left")
+    for r in rows:
+        table.add_row(r["suite"], r["policy"], r["detector"], str(r["to_run"]), str(r["again"]), str(r["planned"]))
+    console = Console(width=max(100, Console().width))
+    console.print(f"{plan.suite.name} ({scale}) in {out}: {len(plan.todo)} of {len(plan.jobs)} episodes to run", soft_wrap=True)
+    console.print(table)
+    if plan.skipped:
+        console.print(f"left out (--skip-stale): {len(plan.skipped)} episodes of stale policies")
+    if seconds is None:
+        console.print("time: no episodes recorded in this run yet to estimate from")
+    else:
+        took = f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.0f} min"
+        console.print(f"time: about {took} with {workers} worker(s), from this run's recorded episode times")
 
 
 @app.command()

@@ -145,6 +145,28 @@ def test_resume_reruns_the_episodes_of_a_changed_baseline(tmp_path, monkeypatch)
     assert len((out / "results.jsonl").read_text().splitlines()) == 4
 
 
+def test_dry_run_says_what_is_left_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from eval.runner import plan_run, remaining
+    from harness.cli import main
+    from harness.policies import StaticPolicy
+
+    suite = _distance_suite(tmp_path, [], episodes=2, max_steps=3)
+    out = tmp_path / "run"
+    run_suite(str(suite), out=out, log_episodes=False)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    rows, seconds = remaining(plan_run(str(suite), out=out, resume=True, log_episodes=False))
+    assert rows == [] and seconds == 0.0  # nothing left
+    monkeypatch.setattr(StaticPolicy, "revision", 1)
+    rows, seconds = remaining(plan_run(str(suite), out=out, resume=True, log_episodes=False), workers=2)
+    assert rows == [{"suite": "distance", "policy": "static", "detector": "yolov8n-onnx", "to_run": 2, "again": 2, "planned": 2}]
+    recorded = [r["wall_s"] for r in read_results(out)]
+    assert seconds == pytest.approx(sum(recorded) / 2)
+    main(["run", str(suite), "--out", str(out), "--resume", "--no-logs", "--dry-run", "--workers", "2"])
+    text = capsys.readouterr().out
+    assert "2 of 2 episodes to run" in text and "static" in text and "time: about" in text
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before  # nothing written
+
+
 def test_tables_follow_the_suite_not_the_order_episodes_were_rerun_in(tmp_path):
     from eval.report import write_report
     from harness.policies import POLICIES_DIR
