@@ -166,7 +166,7 @@ class OraclePolicy(ServoPolicy):
     """
 
     name = "oracle"
-    revision = 0  # see StaticPolicy.revision (a subclass of servo: bump its own)
+    revision = 0  # see StaticPolicy.revision; it steers with servo's _centre: a change there is a change here too
 
     def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6,
                  success_conf: float = 0.9, patience: int = 2, follow: str = "target"):
