@@ -113,9 +113,8 @@ class _Instance:
     body_materials: list
     light_materials: list  # (material, role)
     seg_id: int
-    corners: np.ndarray  # (8, 3) model-frame bounding box corners
     render_body: object = None  # disabled while the model is not in the scenario: not drawn at all
-    hull: np.ndarray | None = None  # model-frame convex-hull vertices: what its sun shadow needs
+    hull: np.ndarray | None = None  # model-frame convex-hull vertices: its sun shadow and its outline in view
     hull_fill: float = 1.0  # share of its convex outline its silhouette fills, seen from the side
 
     def show(self, visible: bool) -> None:
@@ -253,10 +252,8 @@ class World:
         entity.add_component(render_body)
         self.scene.add_entity(entity)
         entity.set_pose(sapien.Pose(_HIDDEN))
-        hx, hy = model.length / 2, model.width / 2
-        corners = np.array([[sx * hx, sy * hy, z] for sx in (-1, 1) for sy in (-1, 1) for z in (0.0, model.height)])
         hull = hull_vertices(np.concatenate([m[0] for m in meshes.values()]))
-        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, corners, render_body, hull,
+        inst = _Instance(model, entity, body_materials, light_materials, entity.per_scene_id, render_body, hull,
                          side_fill(meshes))
         inst.show(False)
         return inst
