@@ -8,6 +8,7 @@ json for each split, so ultralytics and torchvision train from the same files.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import shutil
@@ -19,7 +20,8 @@ import numpy as np
 from tqdm import tqdm
 
 from scenes.camera import look_at_angles
-from scenes.spec import ROUTE_DISTANCES_M, CameraSpec, random_scenario
+from scenes.spec import DECOY_TYPES, ROUTE_DISTANCES_M, CameraSpec, DecoySpec, random_scenario
+from scenes.vehicles import build_model
 from scenes.world import Frame, World
 
 from .base import CLASS_NAMES
@@ -51,6 +53,9 @@ class DatasetConfig:
     """objects whose box is shorter than this are not labelled"""
     background_prob: float = 0.15
     """chance that the camera looks away from every target (sky, buildings, empty road): hard negatives"""
+    decoy_beside_prob: float = 0.0
+    """chance that a parked target has a decoy on its own road a few metres along, both in view: a real
+    car's side beside the printed cut-out of one, which a detector that sees them apart confuses"""
 
 
 def labels_of(
@@ -76,6 +81,9 @@ def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
     if rng.random() < cfg.background_prob:
         away = rng.choice([-1, 1]) * rng.uniform(1.2, 4.0) * cam.base_hfov_deg / zoom
         return spec.model_copy(update={"initial_pan_deg": away + rng.uniform(-30, 30), "initial_tilt_deg": float(rng.uniform(-25, 12))})
+    # Drawn only when asked for, so data sets rendered before the knob keep their images.
+    if cfg.decoy_beside_prob > 0 and spec.route in ROUTE_DISTANCES_M and rng.random() < cfg.decoy_beside_prob:
+        return _decoy_beside(spec, rng, cam)
     if spec.decoys and rng.random() < cfg.aim_at_decoy_prob:
         d = spec.decoys[0]
         pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])
@@ -84,6 +92,29 @@ def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
         tilt += rng.uniform(-0.3, 0.3) * hfov * cam.height / cam.width
         spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
     return spec
+
+
+@functools.lru_cache(maxsize=None)
+def _model_length(name: str) -> float:
+    return build_model(name).length
+
+
+def _decoy_beside(spec, rng: np.random.Generator, cam: CameraSpec):
+    """``spec`` with a decoy 1.5-5 m clear of the target along its road, the camera aimed between the
+    two and zoomed in no further than keeps both in view."""
+    kind = str(rng.choice(list(DECOY_TYPES)))
+    ends = (_model_length(spec.vehicle_type) + _model_length(kind)) / 2
+    gap = (ends + float(rng.uniform(1.5, 5.0))) * float(rng.choice([-1, 1]))
+    decoy = DecoySpec(kind=kind, route=spec.route, along_m=spec.along_m + gap)
+    distance = ROUTE_DISTANCES_M[spec.route]
+    pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [distance + 0.9, spec.along_m + gap / 2, 0.9])
+    pair_deg = math.degrees(math.atan((abs(gap) + ends) / distance))  # both objects, ends included
+    zoom_cap = min(cam.zoom_max, max(1.0, 0.75 * cam.base_hfov_deg / pair_deg))
+    zoom = float(math.exp(rng.uniform(0.0, math.log(zoom_cap)))) if zoom_cap > 1.0 else 1.0
+    hfov = cam.base_hfov_deg / zoom
+    pan += rng.uniform(-0.1, 0.1) * hfov
+    tilt += rng.uniform(-0.2, 0.2) * hfov * cam.height / cam.width
+    return spec.model_copy(update={"decoys": [decoy], "initial_pan_deg": pan, "initial_tilt_deg": tilt, "initial_zoom": zoom})
 
 
 def render_dataset(cfg: DatasetConfig, world: World | None = None) -> Path:

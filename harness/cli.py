@@ -116,12 +116,15 @@ def detectors_dataset(
     seed: int = typer.Option(0, min=0, help="seed of every scenario"),
     width: int = typer.Option(320), height: int = typer.Option(240),
     background: float = typer.Option(0.15, min=0.0, max=1.0, help="share of views that look away from every target"),
+    decoy_beside: float = typer.Option(
+        0.0, min=0.0, max=1.0, help="share of parked-target views with a decoy beside the vehicle on its road, both in view"
+    ),
 ) -> None:
     """Render a labelled data set (YOLO txt + COCO json) from the simulated world."""
     from detectors.dataset import DatasetConfig, render_dataset
 
     path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height,
-                                        background_prob=background))
+                                        background_prob=background, decoy_beside_prob=decoy_beside))
     Console().print(f"wrote {path}")
 
 
