@@ -17,7 +17,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Optional
+from typing import Iterator, Optional
 
 from scenes.errors import UserError
 
@@ -282,8 +282,7 @@ def remaining(plan: RunPlan, workers: int = 1) -> tuple[list[dict], Optional[flo
 
 def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run", detectors: Optional[list[str]] = None,
               policy: Optional[str] = None, workers: int = 1, executor: str = "local", resume: bool = False,
-              log_episodes: bool = True, progress: Callable[[int, int], Iterable] | None = None,
-              log_sample: Optional[int] = None, skip_stale: bool = False) -> Path:
+              log_episodes: bool = True, log_sample: Optional[int] = None, skip_stale: bool = False) -> Path:
     """Run (or resume) a suite; returns the run folder.
 
     :param log_episodes: write an MCAP and a Rerun file per episode under ``RUN_DIR/episodes``.
