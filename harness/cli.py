@@ -119,12 +119,14 @@ def detectors_dataset(
     decoy_beside: float = typer.Option(
         0.0, min=0.0, max=1.0, help="share of parked-target views with a decoy beside the vehicle on its road, both in view"
     ),
+    zoom_max: float = typer.Option(6.0, min=1.0, help="largest zoom drawn (the env's camera reaches 10)"),
 ) -> None:
     """Render a labelled data set (YOLO txt + COCO json) from the simulated world."""
     from detectors.dataset import DatasetConfig, render_dataset
 
     path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height,
-                                        background_prob=background, decoy_beside_prob=decoy_beside))
+                                        background_prob=background, decoy_beside_prob=decoy_beside,
+                                        zoom_max=zoom_max))
     Console().print(f"wrote {path}")
 
 
