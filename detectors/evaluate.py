@@ -115,6 +115,9 @@ def plot_confidence_curves(curves: dict[str, list[dict]], out: Path | str, title
         ys = [r["mean"] for r in rows if r["n"]]
         ax.plot(xs, ys, marker="o", label=name)
     ax.set_xscale("log")
+    ticks = [8, 16, 32, 64, 128, 256]  # plain numbers: matplotlib's minor log labels overlap here
+    ax.set_xticks(ticks, [str(t) for t in ticks])
+    ax.minorticks_off()
     ax.set_xlabel("vehicle box height (pixels, log scale)")
     ax.set_ylabel("mean 'vehicle' confidence")
     ax.set_ylim(0, 1.02)
