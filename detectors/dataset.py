@@ -20,7 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from scenes.camera import look_at_angles
-from scenes.spec import DECOY_TYPES, ROUTE_DISTANCES_M, CameraSpec, DecoySpec, random_scenario
+from scenes.spec import DECOY_TYPES, ROUTE_DISTANCES_M, CameraSpec, DecoySpec, ScenarioSpec, random_scenario
 from scenes.vehicles import build_model
 from scenes.world import Frame, World
 
@@ -99,7 +99,7 @@ def _model_length(name: str) -> float:
     return build_model(name).length
 
 
-def _decoy_beside(spec, rng: np.random.Generator, cam: CameraSpec):
+def _decoy_beside(spec: ScenarioSpec, rng: np.random.Generator, cam: CameraSpec) -> ScenarioSpec:
     """``spec`` with a decoy 1.5-5 m clear of the target along its road, the camera aimed between the
     two and zoomed in no further than keeps both in view."""
     kind = str(rng.choice(list(DECOY_TYPES)))
