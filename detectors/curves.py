@@ -108,7 +108,7 @@ def background_views(n: int = 200, seed: int = 0, world=None) -> list[tuple]:
         rng = np.random.default_rng([seed, 99, i])
         zoom = float(math.exp(rng.uniform(0.0, math.log(camera.zoom_max))))
         spec = random_scenario(rng, camera=camera, initial_zoom=zoom)
-        hfov = 2 * math.degrees(math.atan(math.tan(math.radians(camera.base_hfov_deg) / 2) / zoom))
+        hfov = camera.hfov_deg(zoom)
         x, y, _ = route_for(spec).pose(0.0)
         pan, _ = look_at_angles([*camera.mount_xy_m, camera.mount_height_m], [x, y, 0.8])
         away = rng.choice([-1, 1]) * rng.uniform(1.5, 8.0) * hfov

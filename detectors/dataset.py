@@ -87,7 +87,7 @@ def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
     if spec.decoys and rng.random() < cfg.aim_at_decoy_prob:
         d = spec.decoys[0]
         pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])
-        hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / zoom))
+        hfov = cam.hfov_deg(zoom)
         pan += rng.uniform(-0.35, 0.35) * hfov
         tilt += rng.uniform(-0.3, 0.3) * hfov * cam.height / cam.width
         spec = spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
@@ -111,7 +111,7 @@ def _decoy_beside(spec: ScenarioSpec, rng: np.random.Generator, cam: CameraSpec)
     pair_deg = math.degrees(math.atan((abs(gap) + ends) / distance))  # both objects, ends included
     zoom_cap = min(cam.zoom_max, max(1.0, 0.75 * cam.base_hfov_deg / pair_deg))
     zoom = float(math.exp(rng.uniform(0.0, math.log(zoom_cap)))) if zoom_cap > 1.0 else 1.0
-    hfov = cam.base_hfov_deg / zoom
+    hfov = cam.base_hfov_deg / zoom  # small-angle, not hfov_deg(): kept so that seeded data sets render the same
     pan += rng.uniform(-0.1, 0.1) * hfov
     tilt += rng.uniform(-0.2, 0.2) * hfov * cam.height / cam.width
     return spec.model_copy(update={"decoys": [decoy], "initial_pan_deg": pan, "initial_tilt_deg": tilt, "initial_zoom": zoom})

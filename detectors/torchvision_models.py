@@ -256,7 +256,7 @@ def train_torchvision(cfg, data: Path, run_dir: Path) -> Path:
             torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
             opt.step()
             sched.step()
-            losses.append(float(loss))
+            losses.append(float(loss.detach()))
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}", refresh=False)  # drawn at the bar's interval, not every batch
         torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(), "epoch": epoch}, last)
         with log.open("a") as f:

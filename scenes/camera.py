@@ -94,8 +94,7 @@ class PTZCamera:
 
     # --- optics -------------------------------------------------------------
     def hfov_rad(self) -> float:
-        half = math.tan(math.radians(self.spec.base_hfov_deg) / 2) / self.state.zoom
-        return 2 * math.atan(half)
+        return math.radians(self.spec.hfov_deg(self.state.zoom))
 
     def vfov_rad(self) -> float:
         half = math.tan(self.hfov_rad() / 2) * self.spec.height / self.spec.width

@@ -78,7 +78,7 @@ def aim_away(spec: ScenarioSpec, rng: np.random.Generator) -> ScenarioSpec:
     in the first frame says which way it is. Draws two numbers from ``rng``: the side, then the distance.
     """
     cam = spec.camera
-    hfov = 2 * math.degrees(math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / spec.initial_zoom))
+    hfov = cam.hfov_deg(spec.initial_zoom)
     x, y, _ = route_for(spec).pose(0.0)
     pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [x, y, 0.8])
     pan += rng.choice([-1, 1]) * rng.uniform(0.6, 0.9) * hfov

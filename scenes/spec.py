@@ -76,6 +76,10 @@ class CameraSpec(_Strict):
     mount_xy_m: tuple[float, float] = Field((0.0, 0.0), description="mast position on the ground")
     sensor: SensorSpec = Field(default_factory=SensorSpec, description="lens blur, sensor noise and JPEG of the stream")
 
+    def hfov_deg(self, zoom: float = 1.0) -> float:
+        """Horizontal field of view at ``zoom`` (the focal length scales with the zoom factor)."""
+        return math.degrees(2 * math.atan(math.tan(math.radians(self.base_hfov_deg) / 2) / zoom))
+
     def base_vfov_deg(self) -> float:
         """Vertical field of view at zoom 1 (square pixels)."""
         half = math.tan(math.radians(self.base_hfov_deg) / 2) * self.height / self.width

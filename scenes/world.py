@@ -329,7 +329,7 @@ class World:
         # aim: either as given or at the target with a seeded offset
         tx, ty, _ = self._route.pose(0.0)
         pan0, tilt0 = look_at_angles(self.ptz.position(), [tx, ty, 0.8])
-        hfov = math.degrees(2 * math.atan(math.tan(math.radians(cam.base_hfov_deg) / 2) / spec.initial_zoom))
+        hfov = cam.hfov_deg(spec.initial_zoom)
         vfov = hfov * cam.height / cam.width
         off = spec.aim_offset_frac
         pan = spec.initial_pan_deg if spec.initial_pan_deg is not None else pan0 + rng.uniform(-off, off) * hfov / 2

@@ -64,6 +64,8 @@ def test_field_of_view_shrinks_with_zoom():
     f1 = cam.hfov_rad()
     cam.reset(0, 0, 4.0)
     assert np.tan(cam.hfov_rad() / 2) == pytest.approx(np.tan(f1 / 2) / 4)
+    assert math.radians(cam.spec.hfov_deg(4.0)) == pytest.approx(cam.hfov_rad())
+    assert cam.spec.hfov_deg() == pytest.approx(60.0)
 
 
 def test_one_action_moves_the_view_by_the_same_fraction_at_every_zoom():
