@@ -112,6 +112,36 @@ def _mend_torn_tail(path: Path) -> None:
         os.fsync(f.fileno())
 
 
+def _drop_superseded(path: Path) -> None:
+    """Rewrite the results file without the lines a later line of the same episode supersedes.
+
+    A resumed run appends the episodes it runs again (their policy or detector was retrained), so a
+    run resumed across many sessions would grow by every rerun; ``read_results`` reads only the last
+    line of an episode, and this keeps only that line, each in its place. The new file is written beside
+    the old one and moved over it, so a kill leaves one or the other whole; a file with a line that is
+    not a record is left as it is.
+    """
+    if not path.is_file():
+        return
+    latest: dict[str, str] = {}
+    lines = path.read_text().splitlines()
+    for line in lines:
+        try:
+            episode_id = json.loads(line)["id"]
+        except (ValueError, TypeError, KeyError):
+            return
+        latest.pop(episode_id, None)
+        latest[episode_id] = line
+    if len(latest) == len(lines):
+        return
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w") as f:
+        f.write("".join(line + "\n" for line in latest.values()))
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
 def _append(path: Path, record: dict) -> None:
     with path.open("a") as f:
         f.write(json.dumps(record) + "\n")
@@ -306,6 +336,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
                                                    "primary": {s.name: policy or s.primary_policy for s in members},
                                                    "jobs": [asdict(j) | {"scenario_json": None} for j in jobs]}, indent=1))
     _mend_torn_tail(results_path)
+    _drop_superseded(results_path)
     t0 = time.time()
     stream = _local_pool(todo, workers) if executor == "local" else _ray_pool(todo, workers)
     from tqdm import tqdm

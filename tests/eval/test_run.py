@@ -142,7 +142,8 @@ def test_resume_reruns_the_episodes_of_a_changed_baseline(tmp_path, monkeypatch)
     assert len((out / "results.jsonl").read_text().splitlines()) == 4
     assert {r["policy_version"] for r in read_results(out)} == {"rev1"}
     run_suite(str(suite), out=out, resume=True, log_episodes=False)  # nothing changed since: nothing runs
-    assert len((out / "results.jsonl").read_text().splitlines()) == 4
+    assert len((out / "results.jsonl").read_text().splitlines()) == 2  # and the superseded lines are gone
+    assert {r["policy_version"] for r in read_results(out)} == {"rev1"}
 
 
 def test_dry_run_says_what_is_left_and_writes_nothing(tmp_path, monkeypatch, capsys):
@@ -281,6 +282,27 @@ def test_resume_mends_a_torn_last_line_without_losing_a_result(tmp_path, torn):
     assert text.endswith("\n") and all(json.loads(line) for line in text.splitlines())
     assert sorted(r["id"] for r in read_results(out)) == sorted(json.loads(line)["id"] for line in lines)
     assert len(text.splitlines()) == 2
+
+
+def test_resume_drops_the_lines_of_superseded_episodes(tmp_path):
+    """An episode run again leaves its old line behind; the next resume keeps only the newest, in its place."""
+    suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", max_steps=2)
+    out = tmp_path / "run"
+    run_suite(suite, out=out, log_episodes=False)
+    path = out / "results.jsonl"
+    first, second = path.read_text().splitlines()
+    rerun = json.loads(first) | {"wall_s": 123.0}  # the first episode again, appended after the second
+    path.write_text(f"{first}\n{second}\n{json.dumps(rerun)}\n")
+    expected = read_results(out)
+    run_suite(suite, out=out, resume=True, log_episodes=False)  # nothing to run: only the rewrite
+    assert path.read_text().splitlines() == [second, json.dumps(rerun)]
+    assert read_results(out) == expected
+    assert not (out / "results.jsonl.tmp").exists()
+    # a line that is not a record: nothing is rewritten
+    path.write_text(f"{first}\nnot json\n{second}\n{json.dumps(rerun)}\n")
+    before = path.read_text()
+    run_suite(suite, out=out, resume=True, log_episodes=False)
+    assert path.read_text() == before
 
 
 def test_the_report_of_a_partial_run_says_how_much_is_missing(tmp_path):
