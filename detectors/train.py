@@ -50,7 +50,8 @@ class TrainConfig:
     device: str = "cpu"
     """cpu, cuda or auto (CUDA where PyTorch sees a GPU); the model is trained there, validated on the CPU"""
     score_target: str = "iou"
-    """yolov8n only: "iou" (ultralytics' task-aligned targets) or "peak" (each object's best anchor towards 1)"""
+    """yolov8n only: "iou" (ultralytics' task-aligned targets), "peak" (each object's best anchor towards 1)
+    or "binary" (every anchor assigned to an object towards 1)"""
     backbone_from: str = ""
     """frcnn only: start the MobileNetV3 backbone from these SSDlite weights (the project's own)"""
     min_negatives: int = 32
@@ -80,7 +81,7 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     from .yolo_train import SCORE_TARGETS
 
     if cfg.score_target not in SCORE_TARGETS:
-        raise DetectorError(f"--score-target must be {' or '.join(SCORE_TARGETS)}, not {cfg.score_target!r}")
+        raise DetectorError(f"--score-target must be one of {', '.join(SCORE_TARGETS)}, not {cfg.score_target!r}")
     if cfg.device not in ("cpu", "cuda", "auto"):
         raise DetectorError(f"--device must be cpu, cuda or auto, not {cfg.device!r}")
     from .base import resolve_device

@@ -7,6 +7,10 @@ task-aligned assignment and ranking but rescales each object's targets so that
 its best-aligned anchor is trained towards 1, as classification-scored
 detectors (SSD, Faster R-CNN) are: the score then reads "how sure is it a
 vehicle", which is what the PTZ method's reward is built on.
+``score_target="binary"`` goes further: every anchor the assigner gives an
+object is trained towards 1 (as a classic objectness target). Under ``peak`` an
+object's best anchor aims at 1 but its neighbours, which see nearly the same
+pixels, aim lower, and the scores settle between the two.
 """
 
 from __future__ import annotations
@@ -17,30 +21,49 @@ from unittest import mock
 
 from .yolo import ultralytics_offline
 
-__all__ = ["train_yolo", "export_yolo_onnx", "SCORE_TARGETS", "peak_score_assigner"]
+__all__ = ["train_yolo", "export_yolo_onnx", "SCORE_TARGETS", "peak_score_assigner", "binary_score_assigner"]
 
-SCORE_TARGETS = ("iou", "peak")
+SCORE_TARGETS = ("iou", "peak", "binary")
 
 
-def peak_score_assigner():
-    """Ultralytics' ``TaskAlignedAssigner`` whose targets peak at 1 for each object's best anchor."""
-    import torch
+def _retargeted_assigner(retarget):
+    """Ultralytics' ``TaskAlignedAssigner`` with the same assignment and ``retarget(self, scores, fg, gt_idx, n_gt)``
+    for its score targets."""
     from ultralytics.utils.tal import TaskAlignedAssigner
 
-    class PeakScoreAssigner(TaskAlignedAssigner):
+    class RetargetedAssigner(TaskAlignedAssigner):
         def forward(self, pd_scores, pd_bboxes, anc_points, gt_labels, gt_bboxes, mask_gt, **extra):
             labels, bboxes, scores, fg, gt_idx = super().forward(
                 pd_scores, pd_bboxes, anc_points, gt_labels, gt_bboxes, mask_gt, **extra
             )
             if gt_bboxes.shape[1] == 0:
                 return labels, bboxes, scores, fg, gt_idx
-            per_anchor = scores.amax(-1) * fg  # one class per anchor
-            peak = torch.zeros(gt_bboxes.shape[:2], device=scores.device, dtype=scores.dtype)
-            peak = peak.scatter_reduce(1, gt_idx, per_anchor, reduce="amax", include_self=True)
-            scale = peak.gather(1, gt_idx).clamp_(min=self.eps)
-            return labels, bboxes, scores / scale.unsqueeze(-1) * fg.unsqueeze(-1), fg, gt_idx
+            return labels, bboxes, retarget(self, scores, fg, gt_idx, gt_bboxes.shape[:2]), fg, gt_idx
 
-    return PeakScoreAssigner
+    return RetargetedAssigner
+
+
+def peak_score_assigner():
+    """Ultralytics' ``TaskAlignedAssigner`` whose targets peak at 1 for each object's best anchor."""
+    import torch
+
+    def peak(self, scores, fg, gt_idx, n_gt):
+        per_anchor = scores.amax(-1) * fg  # one class per anchor
+        best = torch.zeros(n_gt, device=scores.device, dtype=scores.dtype)
+        best = best.scatter_reduce(1, gt_idx, per_anchor, reduce="amax", include_self=True)
+        scale = best.gather(1, gt_idx).clamp_(min=self.eps)
+        return scores / scale.unsqueeze(-1) * fg.unsqueeze(-1)
+
+    return _retargeted_assigner(peak)
+
+
+def binary_score_assigner():
+    """Ultralytics' ``TaskAlignedAssigner`` whose targets are 1 for every anchor it assigns to an object."""
+
+    def binary(self, scores, fg, gt_idx, n_gt):
+        return (scores > 0).to(scores.dtype) * fg.unsqueeze(-1)
+
+    return _retargeted_assigner(binary)
 
 
 def export_yolo_onnx(weights: Path, hw: tuple[int, int] = (256, 320)) -> Path:
@@ -57,8 +80,8 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
     from ultralytics import YOLO
 
     # the loss looks its assigner class up when it is built, at the first training batch
-    peak = cfg.score_target == "peak"
-    patch = mock.patch("ultralytics.utils.loss.TaskAlignedAssigner", peak_score_assigner()) if peak else nullcontext()
+    assigner = {"peak": peak_score_assigner, "binary": binary_score_assigner}.get(cfg.score_target)
+    patch = mock.patch("ultralytics.utils.loss.TaskAlignedAssigner", assigner()) if assigner else nullcontext()
     last = run_dir / "train" / "weights" / "last.pt"
     with patch:
         if cfg.resume and last.is_file():

@@ -276,7 +276,7 @@ def detectors_train(
     resume: bool = typer.Option(False, help="continue from the last checkpoint"),
     init: Optional[Path] = typer.Option(None, help="fine-tune from these weights instead of from scratch"),
     backbone_from: Optional[Path] = typer.Option(None, help="frcnn: start the backbone from these SSDlite weights"),
-    score_target: str = typer.Option("iou", help="yolov8n: iou (ultralytics' targets) or peak (best anchor towards 1)"),
+    score_target: str = typer.Option("iou", help="yolov8n: iou (ultralytics' targets), peak (best anchor towards 1) or binary (every assigned anchor towards 1)"),
     device: str = typer.Option("cpu", help="train on cpu, cuda or auto (CUDA where PyTorch sees a GPU)"),
     min_negatives: Optional[int] = typer.Option(None, help="ssdlite: hard negatives per image at least (default 32; 0: torchvision's 3 per matched anchor)"),
 ) -> None:

@@ -116,11 +116,9 @@ def test_compact_weights_round_trip(tmp_path):
             assert torch.equal(back[k], v), k
 
 
-def test_peak_score_targets_reach_one_for_each_objects_best_anchor():
+def _assigner_case():
+    """Two objects on a stride-8 grid of anchors with imperfect predicted boxes (IoU < 1)."""
     import torch
-    from ultralytics.utils.tal import TaskAlignedAssigner
-
-    from detectors.yolo_train import peak_score_assigner
 
     torch.manual_seed(0)
     ys, xs = torch.meshgrid(torch.arange(4, 64, 8.0), torch.arange(4, 64, 8.0), indexing="ij")
@@ -131,7 +129,16 @@ def test_peak_score_targets_reach_one_for_each_objects_best_anchor():
     pd_boxes = torch.cat([anchors - 9, anchors + 9], 1)[None] + jitter  # imperfect boxes: IoU < 1
     pd_scores = torch.rand(1, 64, 2) * 0.5
     mask = torch.ones(1, 2, 1)
-    args = (pd_scores, pd_boxes, anchors, labels, gt, mask)
+    return pd_scores, pd_boxes, anchors, labels, gt, mask
+
+
+def test_peak_score_targets_reach_one_for_each_objects_best_anchor():
+    import torch
+    from ultralytics.utils.tal import TaskAlignedAssigner
+
+    from detectors.yolo_train import peak_score_assigner
+
+    args = _assigner_case()
     _, _, iou_t, fg, idx = TaskAlignedAssigner(topk=5, num_classes=2)(*args)
     _, _, peak_t, fg2, idx2 = peak_score_assigner()(topk=5, num_classes=2)(*args)
     assert torch.equal(fg, fg2) and torch.equal(idx, idx2)  # the same assignment
@@ -143,10 +150,25 @@ def test_peak_score_targets_reach_one_for_each_objects_best_anchor():
         assert torch.allclose(ratio, ratio[0])  # ranking kept: one scale per object
 
 
+def test_binary_score_targets_are_one_for_every_assigned_anchor_of_its_class():
+    import torch
+    from ultralytics.utils.tal import TaskAlignedAssigner
+
+    from detectors.yolo_train import binary_score_assigner
+
+    args = _assigner_case()
+    labels, _, iou_t, fg, idx = TaskAlignedAssigner(topk=5, num_classes=2)(*args)
+    labels2, _, bin_t, fg2, idx2 = binary_score_assigner()(topk=5, num_classes=2)(*args)
+    assert torch.equal(fg, fg2) and torch.equal(idx, idx2) and torch.equal(labels, labels2)
+    assert fg[0].sum() > 2 and iou_t[0, fg[0]].amax(-1).min() < 0.5  # several anchors, some far from 1
+    expected = torch.nn.functional.one_hot(labels[0].long(), 2).float() * fg[0, :, None]
+    assert torch.equal(bin_t[0], expected)  # 1 for the object's class on its anchors, 0 elsewhere
+
+
 def test_score_target_is_checked(tmp_path):
     with pytest.raises(DetectorError, match="yolov8n only"):
         train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), score_target="peak"))
-    with pytest.raises(DetectorError, match="iou or peak"):
+    with pytest.raises(DetectorError, match="one of iou, peak, binary"):
         train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), score_target="max"))
 
 
