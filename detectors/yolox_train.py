@@ -131,7 +131,7 @@ def train_yolox(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
             out["total_loss"].backward()
             opt.step()
             ema.update(model)
-            total += float(out["total_loss"])
+            total += float(out["total_loss"].detach())
             bar.set_postfix(loss=f"{total / (i + 1):.3f}", lr=f"{lr:.2e}", refresh=False)
         torch.save({"model": model.state_dict(), "ema": ema.ema.state_dict(), "ema_updates": ema.updates,
                     "optimizer": opt.state_dict(), "epoch": epoch}, ckpt_path.with_suffix(".tmp"))
