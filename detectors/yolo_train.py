@@ -23,12 +23,9 @@ from .yolo import ultralytics_offline
 
 __all__ = ["train_yolo", "export_yolo_onnx", "SCORE_TARGETS", "peak_score_assigner", "binary_score_assigner"]
 
-SCORE_TARGETS = ("iou", "peak", "binary")
-
-
 def _retargeted_assigner(retarget):
-    """Ultralytics' ``TaskAlignedAssigner`` with the same assignment and ``retarget(self, scores, fg, gt_idx, n_gt)``
-    for its score targets."""
+    """Ultralytics' ``TaskAlignedAssigner`` with the same assignment and ``retarget(self, scores, fg, gt_idx, gt_shape)``
+    for its score targets (``gt_shape``: batch size and objects per image)."""
     from ultralytics.utils.tal import TaskAlignedAssigner
 
     class RetargetedAssigner(TaskAlignedAssigner):
@@ -47,9 +44,9 @@ def peak_score_assigner():
     """Ultralytics' ``TaskAlignedAssigner`` whose targets peak at 1 for each object's best anchor."""
     import torch
 
-    def peak(self, scores, fg, gt_idx, n_gt):
+    def peak(self, scores, fg, gt_idx, gt_shape):
         per_anchor = scores.amax(-1) * fg  # one class per anchor
-        best = torch.zeros(n_gt, device=scores.device, dtype=scores.dtype)
+        best = torch.zeros(gt_shape, device=scores.device, dtype=scores.dtype)
         best = best.scatter_reduce(1, gt_idx, per_anchor, reduce="amax", include_self=True)
         scale = best.gather(1, gt_idx).clamp_(min=self.eps)
         return scores / scale.unsqueeze(-1) * fg.unsqueeze(-1)
@@ -60,10 +57,15 @@ def peak_score_assigner():
 def binary_score_assigner():
     """Ultralytics' ``TaskAlignedAssigner`` whose targets are 1 for every anchor it assigns to an object."""
 
-    def binary(self, scores, fg, gt_idx, n_gt):
-        return (scores > 0).to(scores.dtype) * fg.unsqueeze(-1)
+    def binary(self, scores, fg, gt_idx, gt_shape):
+        return (scores > 0).to(scores.dtype)  # ultralytics' targets are 0 off the assigned anchors already
 
     return _retargeted_assigner(binary)
+
+
+#: ``--score-target`` -> the assigner class factory patched into ultralytics' loss (None: its own)
+_ASSIGNERS = {"iou": None, "peak": peak_score_assigner, "binary": binary_score_assigner}
+SCORE_TARGETS = tuple(_ASSIGNERS)
 
 
 def export_yolo_onnx(weights: Path, hw: tuple[int, int] = (256, 320)) -> Path:
@@ -80,7 +82,7 @@ def train_yolo(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
     from ultralytics import YOLO
 
     # the loss looks its assigner class up when it is built, at the first training batch
-    assigner = {"peak": peak_score_assigner, "binary": binary_score_assigner}.get(cfg.score_target)
+    assigner = _ASSIGNERS[cfg.score_target]
     patch = mock.patch("ultralytics.utils.loss.TaskAlignedAssigner", assigner()) if assigner else nullcontext()
     last = run_dir / "train" / "weights" / "last.pt"
     with patch:
