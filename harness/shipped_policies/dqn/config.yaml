@@ -48,4 +48,4 @@ scenarios:
 checkpoint_every: 10000
 eval_every: 10000
 eval_episodes: 5
-out: runs/train/dqn_explore_updates
+out: runs/train/dqn
