@@ -351,6 +351,40 @@ def learning_curve_cmd(
     Console().print(f"wrote {path}")
 
 
+@app.command("training-scenes")
+def training_scenes_cmd(
+    run_dir: Path = typer.Argument(..., help="a training run folder (runs/train/NAME), a shipped policy's folder or a stash"),
+    config: Optional[Path] = typer.Option(None, help="its training config (default RUN_DIR/config.yaml)"),
+    by: str = typer.Option("weather,lighting,route,speed,decoy",
+                           help="comma-separated groupings; join two with + to cross them (route+lighting)"),
+    from_step: int = typer.Option(0, min=0, help="only episodes that ended after this training step "
+                                  "(e.g. the last 20,000 steps: what the replay buffer holds at the end)"),
+    out: Optional[Path] = typer.Option(None, help="also write the table to this Markdown file"),
+) -> None:
+    """Where a training's steps went: episodes, share of the steps and success per scene group."""
+    from harness.training_scenes import GROUPINGS, scenes_table, training_episodes
+
+    groupings = [g.strip() for g in by.split(",") if g.strip()]
+    unknown = [n for g in groupings for n in g.split("+") if n not in GROUPINGS]
+    if unknown:
+        raise UserError(f"--by: unknown grouping {', '.join(unknown)}; choose from {', '.join(GROUPINGS)}")
+    try:
+        episodes = training_episodes(run_dir, config)
+    except (OSError, ValueError, KeyError) as e:
+        raise UserError(f"{run_dir}: {e}") from None
+    episodes = [e for e in episodes if e.step > from_step]
+    if not episodes:
+        raise UserError(f"{run_dir}: no episode ended after step {from_step:,}")
+    table = scenes_table(episodes, groupings)
+    head = (f"{len(episodes)} episodes, {sum(e.length for e in episodes):,} steps, "
+            f"ending after step {from_step:,} ({run_dir})")
+    print(head + "\n\n" + table)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(head + "\n\n" + table + "\n")
+        console.print(f"wrote {out}")
+
+
 @app.command("select-checkpoint")
 def select_checkpoint_cmd(
     run_dir: Path = typer.Argument(..., help="a training run folder (runs/train/NAME)"),

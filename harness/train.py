@@ -186,13 +186,27 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
 
 
 class SuccessInfo(gym.Wrapper):
-    """Copies the env's ``info["success"]`` to ``info["is_success"]`` at an episode's end: SB3's ``rollout/success_rate``."""
+    """At an episode's end, copies the env's ``info["success"]`` to ``info["is_success"]`` (SB3's
+    ``rollout/success_rate``) and adds ``info["scenario_seed"]``, the seed of the scene it ran on
+    (a Monitor CSV column: :mod:`harness.training_scenes` checks its replayed draws against it)."""
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         if terminated or truncated:
             info["is_success"] = bool(info.get("success", False))
+            scenario = getattr(self.env.unwrapped, "scenario", None)
+            info["scenario_seed"] = scenario.seed if scenario is not None else -1
         return obs, reward, terminated, truncated, info
+
+
+def segment_seed(seed: int, start_step: int) -> int:
+    """The base seed of the envs of a training segment starting at ``start_step`` (env ``i`` gets ``base + i``).
+
+    The first segment's is the config's seed. A resumed segment gets one of its own: resuming
+    with the first segment's seeds would draw the first segment's scenes over again, in order.
+    Bases of resumed segments start at 100,000, clear of the evaluation envs' (``seed + 10,000 + i``).
+    """
+    return seed if start_step == 0 else seed + 100_000 + start_step
 
 
 def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir: Path | None = None, start_step: int = 0):
@@ -215,8 +229,8 @@ def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir
         if monitor_dir is not None:
             monitor_dir.mkdir(parents=True, exist_ok=True)
             filename = str(monitor_dir / f"env{rank}-from{start_step:07d}")
-        env = Monitor(env, filename=filename, info_keywords=("end_reason",))
-        env.reset(seed=cfg.seed + rank)
+        env = Monitor(env, filename=filename, info_keywords=("end_reason", "scenario_seed"))
+        env.reset(seed=segment_seed(cfg.seed, start_step) + rank)
         return env
 
     return make
@@ -268,6 +282,8 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
                 raise ValueError(f"--resume: {run} was trained with n_envs={model.replay_buffer.n_envs}; "
                                  f"resume it with n_envs={model.replay_buffer.n_envs}, not {cfg.n_envs}")
         remaining = max(cfg.total_timesteps - model.num_timesteps, 0)
+        # DQN.load re-seeds everything (the envs' next reset included) with the first segment's seed
+        model.set_random_seed(segment_seed(cfg.seed, _checkpoint_steps(ckpt)))
     else:
         model = DQN(
             "MlpPolicy",
@@ -294,7 +310,8 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))
     from detectors.registry import detector_version
 
-    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector))
+    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector),
+                            env_seed=segment_seed(cfg.seed, _checkpoint_steps(ckpt) if ckpt else 0))
     every = max(cfg.checkpoint_every // cfg.n_envs, 1)
     callbacks = [
         CheckpointCallback(save_freq=every, save_path=str(run / "checkpoints"), name_prefix="dqn", save_replay_buffer=True),
@@ -346,10 +363,13 @@ class TrainingRecord:
     PAUSE_S = 300.0
     """no env step (greedy evaluation and checkpoint writes included) takes this long"""
 
-    def __init__(self, run: Path, ckpt: Path | None, detector_version: str = ""):
-        """:param detector_version: fingerprint of the in-loop detector's weights this segment trains against."""
+    def __init__(self, run: Path, ckpt: Path | None, detector_version: str = "", env_seed: int | None = None):
+        """:param detector_version: fingerprint of the in-loop detector's weights this segment trains against.
+        :param env_seed: the segment's env base seed (:func:`segment_seed`): env ``i`` is reset with ``env_seed + i``.
+        """
         self.path = run / "training.json"
         self.detector_version = detector_version
+        self.env_seed = env_seed
         before = json.loads(self.path.read_text()).get("segments", []) if ckpt is not None and self.path.is_file() else []
         # records written before segments had step ranges: one segment from step 0
         before = [{**seg, "from_step": seg.get("from_step", 0), "to_step": seg.get("to_step", seg.get("steps", 0))} for seg in before]
@@ -372,7 +392,7 @@ class TrainingRecord:
         elapsed = time.time() - self.t0
         seg = {"from_step": self.start, "to_step": int(num_timesteps), "seconds": round(elapsed, 1),
                "paused_seconds": round(self.paused, 1), "resumed_from": self.resumed_from, "finished": finished,
-               "machine": machine(), "detector_version": self.detector_version}
+               "machine": machine(), "detector_version": self.detector_version, "env_seed": self.env_seed}
         segments = [*self.before, seg]
         done = int(num_timesteps) - self.start
         wall = sum(s["seconds"] for s in segments)

@@ -101,3 +101,9 @@ def test_learning_curve_of_a_folder_without_episodes(capsys, tmp_path):
 def test_policy_map_needs_a_learned_policy(capsys, tmp_path):
     _fails_with(capsys, ["policy-map", "servo", "--out", str(tmp_path / "m.png")], "baseline", "learned policy")
     _fails_with(capsys, ["policy-map", "dqm"], "unknown policy", "did you mean")
+
+
+def test_training_scenes_names_a_bad_grouping_or_folder(capsys, tmp_path):
+    _fails_with(capsys, ["training-scenes", str(tmp_path), "--by", "weather,wether"], "unknown grouping wether", "lighting")
+    _fails_with(capsys, ["training-scenes", str(tmp_path)], "no training config", "--config")
+    _fails_with(capsys, ["training-scenes", "harness/shipped_policies/dqn", "--from-step", "10000000"], "no episode ended after")
