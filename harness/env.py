@@ -60,8 +60,36 @@ class ScenarioDistribution:
     away_prob: float = Field(0.0, ge=0.0, le=1.0)
     """chance that the camera starts aimed just past the target instead (:func:`scenes.routes.aim_away`:
     the ablation's "target lost" start); 0 draws nothing more, so a distribution without it samples as before"""
+    mix: tuple[dict[str, Any], ...] = ()
+    """other distributions drawn from instead, each with its probability ``prob`` and any of these fields
+    (``[{prob: 0.5, routes: [far], hours: [7, 18]}]``; what a component leaves out is this distribution's);
+    the probability left over draws from this one. Empty draws nothing more, so it samples as before"""
+
+    def __post_init__(self) -> None:
+        self._components: list[tuple[float, ScenarioDistribution]] = []
+        for i, component in enumerate(self.mix):
+            if "prob" not in component:
+                raise ValueError(f"mix[{i}]: needs a prob (the chance a scene is drawn from it)")
+            prob, fields = float(component["prob"]), {k: v for k, v in component.items() if k != "prob"}
+            if not 0.0 <= prob <= 1.0:
+                raise ValueError(f"mix[{i}].prob: must be in [0, 1], got {prob}")
+            if "mix" in fields:
+                raise ValueError(f"mix[{i}]: a component cannot have a mix of its own")
+            own = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "mix"}
+            try:
+                self._components.append((prob, ScenarioDistribution(**{**own, **fields})))
+            except Exception as e:  # noqa: BLE001 - pydantic's message names the key
+                raise ValueError(f"mix[{i}]: {e}") from None
+        if sum(p for p, _ in self._components) > 1.0 + 1e-9:
+            raise ValueError(f"mix: the probs add up to {sum(p for p, _ in self._components):g}, more than 1")
 
     def sample(self, rng: np.random.Generator, camera: CameraSpec) -> ScenarioSpec:
+        if self._components:
+            u, edge = rng.random(), 0.0
+            for prob, component in self._components:
+                edge += prob
+                if u < edge:
+                    return component.sample(rng, camera)
         spec = random_scenario(
             rng, hours=self.hours, weathers=self.weathers, routes=self.routes, speed_levels=self.speed_levels,
             decoy_prob=self.decoy_prob, camera=camera, initial_zoom=self.initial_zoom, aim_offset_frac=self.aim_offset_frac,

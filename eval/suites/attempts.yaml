@@ -3,14 +3,15 @@
 # Patterns expand to whichever variants are shipped. dqn-literal is the paper's hyperparameters
 # read literally (the shipped dqn before attempt 6); dqn-search is attempt 7 (PTZSearch-v0:
 # the extended observation plus the pan and tilt turned since the start); dqn-far and dqn-gamma095
-# are attempts 8 and 9 (the far road drawn three times as often; gamma 0.95). dqn-rthres075 and
+# are attempts 8 and 9 (the far road drawn three times as often; gamma 0.95), dqn-mix attempt 10
+# (half the training scenes drawn as the confidence suite draws its scenes). dqn-rthres075 and
 # dqn-extended (attempts 2 and 4) trained against the YOLOv8n weights before decoys v2 and are
 # left out until retrained; their results are in results/ANALYSIS.md.
 name: attempts
 description: dqn against its variants (the paper read literally, an evaluation epsilon, an exploration schedule) and servo/oracle; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
-policies: [dqn, 'dqn@eps=0.05', 'dqn-literal', 'dqn-explore*', 'dqn-search*', 'dqn-search@eps=0.05', 'dqn-far*', 'dqn-gamma*']
+policies: [dqn, 'dqn@eps=0.05', 'dqn-literal', 'dqn-explore*', 'dqn-search*', 'dqn-search@eps=0.05', 'dqn-far*', 'dqn-gamma*', 'dqn-mix*']
 primary_policy: dqn
 baselines: [servo, oracle]
 cells:

@@ -134,6 +134,29 @@ def test_a_distribution_can_start_the_camera_aimed_past_its_target():
         ScenarioDistribution(away_prob=1.5)
 
 
+def test_a_distribution_can_mix_in_others_each_with_its_probability():
+    from harness.env import ScenarioDistribution
+    from scenes.spec import CameraSpec
+
+    cam = CameraSpec()
+    base = dict(routes=("near", "medium"), hours=(20.0, 22.0), decoy_prob=0.0)
+    # an empty mix draws nothing more: the same scenes as before
+    assert ScenarioDistribution(**base).sample(np.random.default_rng(4), cam) == ScenarioDistribution(**base, mix=()).sample(
+        np.random.default_rng(4), cam)
+    mixed = ScenarioDistribution(**base, mix=({"prob": 0.3, "routes": ["far"], "hours": [8.0, 9.0]},))
+    rng = np.random.default_rng(0)
+    specs = [mixed.sample(rng, cam) for _ in range(400)]
+    far = [s for s in specs if s.route == "far"]
+    assert 0.22 < len(far) / len(specs) < 0.38
+    assert all(8.0 <= s.hour <= 9.0 for s in far)  # the component's own fields
+    assert all(s.decoys == [] for s in far)  # and the base's, where it leaves one out
+    assert all(20.0 <= s.hour <= 22.0 and s.route in ("near", "medium") for s in specs if s.route != "far")
+    for bad, words in ((({"routes": ["far"]},), "needs a prob"), (({"prob": 0.7}, {"prob": 0.6}), "add up to 1.3"),
+                       (({"prob": 0.5, "routs": ["far"]},), "routs"), (({"prob": 2.0},), "mix[0].prob")):
+        with pytest.raises(Exception, match=words.replace("[", r"\[").replace(".", r"\.")):
+            ScenarioDistribution(mix=bad)
+
+
 def test_unknown_detector_and_bad_action():
     with pytest.raises(DetectorError, match="known"):
         gym.make("PTZ-v0", detector="yolo9000")
