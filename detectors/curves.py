@@ -23,7 +23,7 @@ from scenes.spec import CameraSpec, random_scenario
 from .base import VEHICLE
 from .evaluate import _iou, confidence_by_height, save_figure
 
-__all__ = ["Condition", "CONDITIONS", "condition_curves", "plot_condition_curves", "background_views", "background_false_positives",
+__all__ = ["Condition", "CONDITIONS", "condition_curves", "condition_matches", "plot_condition_curves", "background_views", "background_false_positives",
            "false_positive_sheet"]
 
 
@@ -49,11 +49,12 @@ CONDITIONS = (
 )
 
 
-def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec):
-    """Scenarios with the camera centred on a static target, zoom log-uniform over the camera's range."""
+def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec, zoom_max: float | None = None):
+    """Scenarios with the camera centred on a static target, zoom log-uniform from 1 to ``zoom_max``
+    (default: the camera's longest)."""
     for i in range(n):
         rng = np.random.default_rng([seed, index, i])
-        zoom = float(math.exp(rng.uniform(0.0, math.log(camera.zoom_max))))
+        zoom = float(math.exp(rng.uniform(0.0, math.log(zoom_max or camera.zoom_max))))
         spec = random_scenario(rng, hours=cond.hours, weathers=(cond.weather,), routes=("near", "medium", "far"),
                                camera=camera, initial_zoom=zoom)
         x, y, _ = route_for(spec).pose(0.0)
@@ -69,6 +70,18 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
     :returns: ``{condition name: {detector name: [{"lo", "hi", "n", "mean", "median"}, ...]}}``; a target
         with no vehicle box overlapping it (IoU >= 0.3) counts as confidence 0.
     """
+    matches = condition_matches(detectors, n, seed, conditions, world)
+    return {cond: {name: confidence_by_height(m) for name, m in per_det.items()} for cond, per_det in matches.items()}
+
+
+def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CONDITIONS, world=None,
+                      zoom_max: float | None = None) -> dict:
+    """Each view's target height and the detector's confidence in it, per condition and detector.
+
+    :param zoom_max: views are zoomed log-uniformly from 1 to this (default: the camera's longest).
+    :returns: ``{condition name: {detector name: [(VEHICLE, box height px, confidence), ...]}}``;
+        confidence 0 where no vehicle box overlaps the target (IoU >= 0.3).
+    """
     from scenes.world import World
 
     camera = CameraSpec()
@@ -76,7 +89,7 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
     out = {}
     for ci, cond in enumerate(conditions):
         frames = []
-        for spec in tqdm(_views(cond, ci, n, seed, camera), total=n, desc=cond.name, unit="view"):
+        for spec in tqdm(_views(cond, ci, n, seed, camera, zoom_max), total=n, desc=cond.name, unit="view"):
             frame = world.initialize(spec)
             if frame.target is not None and frame.target.visible_fraction >= 0.5:
                 frames.append(frame)
@@ -89,7 +102,7 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
                 ious = _iou(box, v.boxes)[0] if len(v) else np.zeros(0)
                 conf = float(v.scores[ious >= 0.3].max()) if (ious >= 0.3).any() else 0.0
                 matches.append((VEHICLE, float(box[0, 3] - box[0, 1]), conf))
-            out[cond.name][name] = confidence_by_height(matches)
+            out[cond.name][name] = matches
     return out
 
 

@@ -178,6 +178,28 @@ def _print_false_positives(background: dict, sheet_dir: Path, score: float = 0.5
                         f"background-only views ({b['rate']:.1%}){sheet}")
 
 
+@detectors_app.command("response")
+def detectors_response(
+    detector: str = typer.Option("yolov8n-onnx", help="registered detector to measure"),
+    n: int = typer.Option(80, min=1, help="views per lighting x weather condition (15 conditions)"),
+    zoom_max: float = typer.Option(3.0, min=1.0, help="views are zoomed log-uniformly from 1 to this"),
+    seed: int = typer.Option(0, min=0),
+    out: Optional[Path] = typer.Option(None, help="table to write (default detectors/weights/DETECTOR.response.json, "
+                                       "which PTZSurrogate-v0 reads)"),
+) -> None:
+    """Measure a detector's score against box height per lighting x weather: the table PTZSurrogate-v0 draws from."""
+    from detectors.registry import get_entry
+    from detectors.response import measure_response
+    from harness.surrogate import response_table_path
+
+    get_entry(detector)  # an unknown name fails here, with "did you mean", before anything renders
+    table = measure_response(detector, n=n, zoom_max=zoom_max, seed=seed)
+    table.command = " ".join(["harness detectors response", f"--detector {detector}", f"--n {n}", f"--zoom-max {zoom_max:g}",
+                              f"--seed {seed}"])
+    path = table.save(out or response_table_path(detector))
+    Console().print(f"wrote {path} ({detector} {table.detector_version})")
+
+
 @detectors_app.command("false-positives")
 def detectors_false_positives(
     detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),

@@ -12,6 +12,7 @@ ENV_IDS = {
     "PTZSearch-v0": "harness.env:PTZSearchEnv",
     "PTZTurned-v0": "harness.env:PTZTurnedEnv",
     "PTZRemote-v0": "harness.remote:PTZRemoteEnv",
+    "PTZSurrogate-v0": "harness.surrogate:PTZSurrogateEnv",
 }
 
 

@@ -59,6 +59,8 @@ class DQNConfig:
     detector_kwargs: dict[str, Any] = field(default_factory=dict)
     """extra detector arguments, e.g. {threads: 1} when several trainings share the CPU"""
     env_id: str = "PTZ-v0"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """further env arguments, e.g. {response: PATH} for PTZSurrogate-v0's measured response table"""
     reward: dict[str, Any] = field(default_factory=dict)
     """RewardConfig overrides, e.g. {use_pos: false} for an ablation"""
     scenarios: dict[str, Any] = field(default_factory=dict)
@@ -221,7 +223,7 @@ def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir
 
             extra["world"] = World()
         env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios,
-                       detector_kwargs=cfg.detector_kwargs, **extra)
+                       detector_kwargs=cfg.detector_kwargs, **cfg.env_kwargs, **extra)
         env = SuccessInfo(env)
         # one CSV per worker and run segment (episode return, length, wall time, end reason), the learning
         # curve's source: a resumed run starts new files named by the step it resumes from, so none is overwritten

@@ -32,7 +32,7 @@ from .spec import DECOY_TYPES, ROUTE_DISTANCES_M, VEHICLE_TYPES, CameraSpec, Sce
 from .vehicles import Model, build_model
 from .errors import UserError
 
-__all__ = ["World", "WorldState", "Frame", "GroundTruth", "side_fill", "RenderDeviceError", "render_device_summary"]
+__all__ = ["World", "WorldState", "Frame", "GroundTruth", "initial_aim", "side_fill", "RenderDeviceError", "render_device_summary"]
 
 #: where World.render's time goes (see World.timings): scene set-up and lights in Python,
 #: SAPIEN's render, reading the pictures back, the sky/weather/sensor composite, ground truth
@@ -68,6 +68,22 @@ class GroundTruth:
     distance_m: float
     is_target: bool
     transmittance: float = 1.0  # share of the object's light that gets through the fog
+
+
+def initial_aim(spec: ScenarioSpec, route: Route, ptz: PTZCamera, rng: np.random.Generator) -> tuple[float, float]:
+    """Where the camera starts: pan and tilt as the scenario gives them, or at the target with a seeded offset.
+
+    :param rng: the episode's layout generator (``default_rng(spec.seed)`` after the decoys' paint).
+    """
+    cam = spec.camera
+    tx, ty, _ = route.pose(0.0)
+    pan0, tilt0 = look_at_angles(ptz.position(), [tx, ty, 0.8])
+    hfov = cam.hfov_deg(spec.initial_zoom)
+    vfov = hfov * cam.height / cam.width
+    off = spec.aim_offset_frac
+    pan = spec.initial_pan_deg if spec.initial_pan_deg is not None else pan0 + rng.uniform(-off, off) * hfov / 2
+    tilt = spec.initial_tilt_deg if spec.initial_tilt_deg is not None else tilt0 + rng.uniform(-off, off) * vfov / 2
+    return pan, tilt
 
 
 @dataclass
@@ -326,15 +342,7 @@ class World:
         snow = spec.weather.precipitation_kind == "snow" and spec.weather.precipitation > 0
         self._static.set_surface(spec.weather.wetness / 100.0, snow=snow)
         self._place_objects()
-        # aim: either as given or at the target with a seeded offset
-        tx, ty, _ = self._route.pose(0.0)
-        pan0, tilt0 = look_at_angles(self.ptz.position(), [tx, ty, 0.8])
-        hfov = cam.hfov_deg(spec.initial_zoom)
-        vfov = hfov * cam.height / cam.width
-        off = spec.aim_offset_frac
-        pan = spec.initial_pan_deg if spec.initial_pan_deg is not None else pan0 + rng.uniform(-off, off) * hfov / 2
-        tilt = spec.initial_tilt_deg if spec.initial_tilt_deg is not None else tilt0 + rng.uniform(-off, off) * vfov / 2
-        self.ptz.reset(pan, tilt, spec.initial_zoom)
+        self.ptz.reset(*initial_aim(spec, self._route, self.ptz, rng), spec.initial_zoom)
 
     @property
     def hour(self) -> float:

@@ -1,0 +1,53 @@
+"""``PTZSurrogate-v0``: ``PTZ-v0`` on the world's geometry and a detector's measured response.
+
+The same env class, reward, success rule, camera, routes and scenario distribution as
+``PTZ-v0``; the world is :class:`scenes.geometry_world.GeometryWorld` (no rendering) and the
+detector :class:`detectors.response.ResponseDetector`, which draws each frame's score from
+what the named detector scored on rendered frames of the same lighting, weather and box
+height (``detectors/weights/NAME.response.json``, written by ``harness detectors response``).
+A step costs well under a millisecond, so a DQN trains at the paper's 158,720 steps in
+minutes: a place to find out whether a training setup can learn to zoom at all before
+spending two hours of rendering on it. It is a diagnostic, not the benchmark: what the
+response table leaves out is listed in :mod:`detectors.response`, and every result that
+counts is measured on ``PTZ-v0``. Its observation is ``PTZ-v0``'s, so a policy trained here
+runs in every suite.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Optional
+
+from detectors.response import ResponseDetector, ResponseTable
+from scenes.geometry_world import GeometryWorld
+
+from .env import PTZEnv
+
+__all__ = ["PTZSurrogateEnv", "response_table_path"]
+
+
+def response_table_path(detector: str) -> Path:
+    """Where the measured response of a registered detector is kept."""
+    return Path(__file__).resolve().parent.parent / "detectors" / "weights" / f"{detector}.response.json"
+
+
+class PTZSurrogateEnv(PTZEnv):
+    """``PTZ-v0`` with :class:`GeometryWorld` and a :class:`ResponseDetector` (see the module docstring).
+
+    :param detector: the registered detector whose measured response stands in for it.
+    :param response: a response table file instead of ``detectors/weights/DETECTOR.response.json``.
+    :param min_visible: passed to :class:`ResponseDetector`.
+    """
+
+    def __init__(self, detector: str = "yolov8n-onnx", reward=None, camera=None, scenarios=None,
+                 render_mode: Optional[str] = None, world: Any = None, detector_kwargs: Optional[dict] = None,
+                 response: str | Path | None = None, min_visible: float = 0.5):
+        from harness.errors import UserError
+
+        path = Path(response) if response is not None else response_table_path(detector)
+        if not path.is_file():
+            raise UserError(f"PTZSurrogate-v0: no measured response for {detector!r} at {path}; "
+                            f"measure it with: harness detectors response --detector {detector}")
+        world = GeometryWorld()  # always its own: a SAPIEN world passed in would not be used
+        super().__init__(detector=ResponseDetector(world, ResponseTable.load(path), min_visible), reward=reward,
+                         camera=camera, scenarios=scenarios, render_mode=render_mode, world=world)
+        self.detector_name = detector

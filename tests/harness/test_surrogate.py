@@ -1,0 +1,73 @@
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import harness  # noqa: F401 - registers the envs
+from detectors.response import HEIGHT_BINS_PX, ResponseTable
+from harness.errors import UserError
+
+
+def _table(tmp_path, small=0.5, large=0.97, edge_px=24):
+    """Every condition: ``small`` below ``edge_px`` tall, ``large`` from there (a far car must be zoomed on)."""
+    per_bin = [[small if lo < edge_px else large] for lo in HEIGHT_BINS_PX[:-1]]
+    conditions = [f"{l}, {w}" for l in ("day", "dusk", "night") for w in ("clear", "overcast", "fog", "rain", "snow")]
+    return ResponseTable("test", "v", {c: per_bin for c in conditions}).save(tmp_path / "response.json")
+
+
+def test_surrogate_passes_the_env_checkers_and_repeats_an_episode_from_its_seed(tmp_path):
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("PTZSurrogate-v0", response=_table(tmp_path))
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped)
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=3)
+        trace = [obs]
+        for a in [4, 0, 6, 1, 5] * 4:
+            trace.append(env.step(a)[0])
+        runs.append(np.array(trace))
+    assert np.array_equal(*runs)
+
+
+def test_a_detector_without_a_measured_response_is_named_with_the_command_to_measure_it(tmp_path):
+    from harness.surrogate import PTZSurrogateEnv
+
+    with pytest.raises(UserError, match="harness detectors response --detector ssdlite-onnx"):
+        PTZSurrogateEnv(detector="ssdlite-onnx", response=tmp_path / "none.json")
+
+
+def test_the_oracle_succeeds_on_a_far_car_only_by_zooming_in(tmp_path):
+    """Privileged steering solves the surrogate task, and only by zooming: the far car is 14-20 px at zoom 1."""
+    from harness.policies import OraclePolicy, StaticPolicy
+    from harness.surrogate import PTZSurrogateEnv
+    from scenes.spec import CameraSpec, random_scenario
+
+    env = PTZSurrogateEnv(response=_table(tmp_path))
+    results = {}
+    for name, policy in (("oracle", OraclePolicy(CameraSpec())), ("static", StaticPolicy())):
+        spec = random_scenario(np.random.default_rng(1), hours=(9.0, 15.0), weathers=["clear"], routes=["far"],
+                               camera=CameraSpec(), aim_offset_frac=0.5)  # an SUV, 16 px tall at zoom 1
+        obs, info = env.reset(options={"scenario": spec})
+        assert info["gt_box"][3] - info["gt_box"][1] < 20
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+            done = terminated or truncated
+        results[name] = (info["end_reason"], info["zoom"], info["steps"])
+    assert results["oracle"][0] == "success" and results["oracle"][1] > 1.2 and results["oracle"][2] < 60
+    assert results["static"][0] == "truncated"
+
+
+def test_a_dqn_trains_on_the_surrogate_through_harness_train(tmp_path):
+    from harness.train import load_config, train
+
+    cfg = load_config(None, ["total_timesteps=300", "learning_starts=50", "batch_size=32", "checkpoint_every=300",
+                             "eval_every=0", f"out={tmp_path / 'run'}", "env_id=PTZSurrogate-v0"])
+    cfg = replace(cfg, env_kwargs={"response": str(_table(tmp_path))})
+    path = train(cfg, progress=False)
+    assert path.is_file() and json.loads((path.parent / "training.json").read_text())["num_timesteps"] == 300
