@@ -49,13 +49,14 @@ CONDITIONS = (
 )
 
 
-def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec, zoom_max: float | None = None):
-    """Scenarios with the camera centred on a static target, zoom log-uniform from 1 to ``zoom_max``
-    (default: the camera's longest)."""
+def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec, zoom_max: float | None = None,
+           routes=("near", "medium", "far")):
+    """Scenarios with the camera centred on a static target on one of ``routes``, zoom log-uniform from
+    1 to ``zoom_max`` (default: the camera's longest)."""
     for i in range(n):
         rng = np.random.default_rng([seed, index, i])
         zoom = float(math.exp(rng.uniform(0.0, math.log(zoom_max or camera.zoom_max))))
-        spec = random_scenario(rng, hours=cond.hours, weathers=(cond.weather,), routes=("near", "medium", "far"),
+        spec = random_scenario(rng, hours=cond.hours, weathers=(cond.weather,), routes=routes,
                                camera=camera, initial_zoom=zoom)
         x, y, _ = route_for(spec).pose(0.0)
         pan, tilt = look_at_angles([*camera.mount_xy_m, camera.mount_height_m], [x, y, 0.8])
@@ -75,10 +76,11 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
 
 
 def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CONDITIONS, world=None,
-                      zoom_max: float | None = None) -> dict:
+                      zoom_max: float | None = None, routes=("near", "medium", "far")) -> dict:
     """Each view's target height and the detector's confidence in it, per condition and detector.
 
     :param zoom_max: views are zoomed log-uniformly from 1 to this (default: the camera's longest).
+    :param routes: the roads the target is parked on (one drawn per view).
     :returns: ``{condition name: {detector name: [(VEHICLE, box height px, confidence), ...]}}``;
         confidence 0 where no vehicle box overlaps the target (IoU >= 0.3).
     """
@@ -89,7 +91,7 @@ def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CO
     out = {}
     for ci, cond in enumerate(conditions):
         frames = []
-        for spec in tqdm(_views(cond, ci, n, seed, camera, zoom_max), total=n, desc=cond.name, unit="view"):
+        for spec in tqdm(_views(cond, ci, n, seed, camera, zoom_max, routes), total=n, desc=cond.name, unit="view"):
             frame = world.initialize(spec)
             if frame.target is not None and frame.target.visible_fraction >= 0.5:
                 frames.append(frame)

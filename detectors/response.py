@@ -113,25 +113,30 @@ class ResponseDetector(Detector):
         return Detections(np.array([target.box], np.float32), np.array([score], np.float32), np.array([VEHICLE]))
 
 
-def measure_response(detector: str, n: int = 80, zoom_max: float = 3.0, weathers=("clear", "overcast", "fog", "rain", "snow"),
-                     lightings=tuple(LIGHTING_HOURS), seed: int = 0, world=None) -> ResponseTable:
+def measure_response(detector: str, n: int = 80, n_far: int = 80, zoom_max: float = 3.0,
+                     weathers=("clear", "overcast", "fog", "rain", "snow"), lightings=tuple(LIGHTING_HOURS), seed: int = 0,
+                     world=None) -> ResponseTable:
     """Measure a registered detector's score for the target against its box height, per lighting x weather.
 
-    The views are :func:`detectors.curves.condition_matches`': a static target on any road, the
-    camera centred on it, zoom log-uniform from 1 to ``zoom_max`` (3 puts most views at the
-    heights the policies act at: 14 px on the far road at zoom 1, 150 px on the near one at 3).
-
-    :param n: views per condition.
+    The views are :func:`detectors.curves.condition_matches`': a static target, the camera centred
+    on it, zoom log-uniform from 1. ``n`` views per condition on any road up to ``zoom_max`` (3
+    puts most views at the heights the policies act at: about 11-27 px on the far road at zoom 1,
+    150 px on the near one at 3), then ``n_far`` on the far road up to zoom 2, where the score
+    turns from unsure to sure (12-40 px) and a policy has to decide whether to zoom.
     """
+    from scenes.world import World
+
     from .curves import Condition, condition_matches
     from .registry import detector_version, make_detector
 
     conditions = [Condition(f"{lighting}, {weather}", LIGHTING_HOURS[lighting], weather) for lighting in lightings for weather in weathers]
-    matches = condition_matches({detector: make_detector(detector)}, n, seed, conditions, world, zoom_max)
-    scores: dict[str, list[list[float]]] = {}
-    for cond, per_det in matches.items():
-        per_bin: list[list[float]] = [[] for _ in range(len(HEIGHT_BINS_PX) - 1)]
-        for _, height, conf in per_det[detector]:
-            per_bin[bin_index(HEIGHT_BINS_PX, height)].append(conf)
-        scores[cond] = per_bin
+    dets, world = {detector: make_detector(detector)}, world or World()
+    scores: dict[str, list[list[float]]] = {c.name: [[] for _ in range(len(HEIGHT_BINS_PX) - 1)] for c in conditions}
+    for views, zmax, routes, offset in ((n, zoom_max, ("near", "medium", "far"), 0), (n_far, 2.0, ("far",), 1)):
+        if views == 0:
+            continue
+        matches = condition_matches(dets, views, seed + offset * 1_000_003, conditions, world, zmax, routes)
+        for cond, per_det in matches.items():
+            for _, height, conf in per_det[detector]:
+                scores[cond][bin_index(HEIGHT_BINS_PX, height)].append(conf)
     return ResponseTable(detector, detector_version(detector), scores, seed=seed)

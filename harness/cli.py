@@ -181,8 +181,9 @@ def _print_false_positives(background: dict, sheet_dir: Path, score: float = 0.5
 @detectors_app.command("response")
 def detectors_response(
     detector: str = typer.Option("yolov8n-onnx", help="registered detector to measure"),
-    n: int = typer.Option(80, min=1, help="views per lighting x weather condition (15 conditions)"),
-    zoom_max: float = typer.Option(3.0, min=1.0, help="views are zoomed log-uniformly from 1 to this"),
+    n: int = typer.Option(80, min=1, help="views per lighting x weather condition (15 conditions), on any road"),
+    n_far: int = typer.Option(80, min=0, help="further views per condition on the far road, zoom 1-2 (12-40 px tall)"),
+    zoom_max: float = typer.Option(3.0, min=1.0, help="the any-road views are zoomed log-uniformly from 1 to this"),
     seed: int = typer.Option(0, min=0),
     out: Optional[Path] = typer.Option(None, help="table to write (default detectors/weights/DETECTOR.response.json, "
                                        "which PTZSurrogate-v0 reads)"),
@@ -193,9 +194,9 @@ def detectors_response(
     from harness.surrogate import response_table_path
 
     get_entry(detector)  # an unknown name fails here, with "did you mean", before anything renders
-    table = measure_response(detector, n=n, zoom_max=zoom_max, seed=seed)
-    table.command = " ".join(["harness detectors response", f"--detector {detector}", f"--n {n}", f"--zoom-max {zoom_max:g}",
-                              f"--seed {seed}"])
+    table = measure_response(detector, n=n, n_far=n_far, zoom_max=zoom_max, seed=seed)
+    table.command = " ".join(["harness detectors response", f"--detector {detector}", f"--n {n}", f"--n-far {n_far}",
+                              f"--zoom-max {zoom_max:g}", f"--seed {seed}"])
     path = table.save(out or response_table_path(detector))
     Console().print(f"wrote {path} ({detector} {table.detector_version})")
 
@@ -405,6 +406,45 @@ def training_scenes_cmd(
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(head + "\n\n" + table + "\n")
         console.print(f"wrote {out}")
+
+
+@app.command("surrogate-eval")
+def surrogate_eval_cmd(
+    policies: list[str] = typer.Argument(..., help="policies as the suites name them (dqn, servo, oracle, dqn:PATH, ...)"),
+    suite: Optional[str] = typer.Option(None, help="draw the scenes as this suite's first cell draws them (e.g. confidence)"),
+    config: Optional[Path] = typer.Option(None, help="draw the scenes as this training config does (default: harness/configs/dqn.yaml)"),
+    episodes: int = typer.Option(50, min=1),
+    seed: int = typer.Option(0, min=0),
+    detector: str = typer.Option("yolov8n-onnx", help="whose measured response stands in for the detector"),
+) -> None:
+    """Play policies on PTZSurrogate-v0 (the world's geometry, a detector's measured response): a check in seconds, not a result."""
+    from harness.surrogate import evaluate_on_surrogate
+    from harness.train import load_config
+
+    if suite is not None and config is not None:
+        raise UserError("give --suite or --config, not both")
+    if suite is not None:
+        from eval.suite import load_suite
+
+        cell = load_suite(suite).cells[0]
+        if cell.scenario or cell.cycle:
+            raise UserError(f"--suite {suite}: its first cell ({cell.name}) fixes or cycles scenario fields; "
+                            "only a cell drawn from a distribution alone can be replayed here")
+        scenarios, where = dict(cell.distribution), f"suite {suite}, cell {cell.name}"
+    else:
+        config = config or Path("harness/configs/dqn.yaml")
+        try:
+            scenarios, where = load_config(config).scenarios, f"training scenes of {config}"
+        except (OSError, ValueError) as e:
+            raise UserError(f"--config {config}: {e}") from None
+    table = Table(title=f"PTZSurrogate-v0 ({detector}'s measured response), {episodes} episodes: {where}")
+    for col in ("policy", "success", "R_total", "actions (median)", "zoom_in share", "final zoom (median)"):
+        table.add_column(col, justify="left" if col == "policy" else "right")
+    for name in policies:
+        r = evaluate_on_surrogate(name, scenarios, episodes, seed, detector)
+        table.add_row(name, f"{r['success']:.0%}", f"{r['R_total']:.1f}", f"{r['steps_median']:.0f}",
+                      f"{r['zoom_in_share']:.1%}", f"{r['final_zoom_median']:.2f}")
+    Console().print(table)
 
 
 @app.command("select-checkpoint")

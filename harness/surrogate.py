@@ -22,7 +22,7 @@ from scenes.geometry_world import GeometryWorld
 
 from .env import PTZEnv
 
-__all__ = ["PTZSurrogateEnv", "response_table_path"]
+__all__ = ["PTZSurrogateEnv", "response_table_path", "evaluate_on_surrogate"]
 
 
 def response_table_path(detector: str) -> Path:
@@ -51,3 +51,39 @@ class PTZSurrogateEnv(PTZEnv):
         super().__init__(detector=ResponseDetector(world, ResponseTable.load(path), min_visible), reward=reward,
                          camera=camera, scenarios=scenarios, render_mode=render_mode, world=world)
         self.detector_name = detector
+
+
+def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: int = 50, seed: int = 0,
+                          detector: str = "yolov8n-onnx", response: str | Path | None = None) -> dict[str, float]:
+    """Play a policy on ``PTZSurrogate-v0``, episode ``i`` seeded ``seed + i``; a summary of what it did.
+
+    :param policy: a policy name as the suites take it (``dqn``, ``servo``, ``dqn:PATH``, ...).
+    :param scenarios: the :class:`~harness.env.ScenarioDistribution` fields the scenes are drawn with.
+    :returns: episodes, success rate, mean R_total, median actions, the share of ``zoom_in`` actions,
+        and the median zoom at the end.
+    """
+    import numpy as np
+
+    from scenes.camera import PTZCommand
+
+    from .policies import make_policy
+
+    env = PTZSurrogateEnv(detector, scenarios=scenarios, response=response)
+    agent = make_policy(policy, seed=seed)
+    successes, totals, steps, zooms, actions = [], [], [], [], []
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed + i)
+        agent.reset(seed + i)
+        done = False
+        while not done:
+            a = agent.act(obs, info)
+            actions.append(a)
+            obs, _, terminated, truncated, info = env.step(a)
+            done = terminated or truncated
+        successes.append(info["end_reason"] == "success")
+        totals.append(info["total_reward"])
+        steps.append(info["steps"])
+        zooms.append(info["zoom"])
+    return {"episodes": episodes, "success": float(np.mean(successes)), "R_total": float(np.mean(totals)),
+            "steps_median": float(np.median(steps)), "zoom_in_share": float(np.mean(np.array(actions) == PTZCommand.ZOOM_IN)),
+            "final_zoom_median": float(np.median(zooms))}
