@@ -47,3 +47,13 @@ def test_the_stand_in_scores_the_ground_truth_box_and_misses_what_is_out_of_view
     world.render()
     assert world.frame.target is None or world.frame.target.visible_fraction < 0.5
     assert len(det.detect(world.frame.rgb)) == 0
+
+
+def test_the_shipped_response_was_measured_on_the_shipped_yolov8n():
+    """Retraining the in-loop detector makes the surrogate's table stale: measure it again (harness detectors response)."""
+    from detectors.registry import detector_version
+    from harness.surrogate import response_table_path
+
+    table = ResponseTable.load(response_table_path("yolov8n-onnx"))
+    assert table.detector_version == detector_version("yolov8n-onnx"), table.command
+    assert len(table.scores) == 15 and table.command.startswith("harness detectors response")

@@ -107,3 +107,14 @@ def test_training_scenes_names_a_bad_grouping_or_folder(capsys, tmp_path):
     _fails_with(capsys, ["training-scenes", str(tmp_path), "--by", "weather,wether"], "unknown grouping wether", "lighting")
     _fails_with(capsys, ["training-scenes", str(tmp_path)], "no training config", "--config")
     _fails_with(capsys, ["training-scenes", "harness/shipped_policies/dqn", "--from-step", "10000000"], "no episode ended after")
+
+
+def test_surrogate_commands_name_what_is_wrong(capsys, tmp_path):
+    _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "confidence", "--config", "harness/configs/dqn.yaml"], "not both")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "confidense"], "unknown suite", "did you mean 'confidence'")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--config", str(tmp_path / "none.yaml")], "none.yaml")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--detector", "ssdlite-onnx", "--episodes", "1"],
+                "harness detectors response --detector ssdlite-onnx")
+    out = tmp_path / "table.json"
+    _fails_with(capsys, ["detectors", "response", "--detector", "yolov8m-onnx", "--out", str(out)], "unknown detector", "did you mean")
+    assert not out.exists()
