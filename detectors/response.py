@@ -24,13 +24,20 @@ import numpy as np
 
 from .base import VEHICLE, Detections, Detector
 
-__all__ = ["HEIGHT_BINS_PX", "LIGHTING_HOURS", "bin_index", "ResponseTable", "ResponseDetector", "measure_response"]
+__all__ = ["HEIGHT_BINS_PX", "LIGHTING_HOURS", "response_table_path", "bin_index", "ResponseTable", "ResponseDetector", "measure_response"]
 
 HEIGHT_BINS_PX = (0, 8, 12, 16, 20, 24, 28, 34, 42, 52, 64, 80, 100, 130, 170, 10_000)
 """box-height bin edges (pixels)"""
 
 LIGHTING_HOURS = {"day": (8.5, 16.0), "dusk": (17.4, 18.35), "night": (20.0, 28.0)}
 """the hours each lighting is measured at (the premise suite's)"""
+
+
+def response_table_path(detector: str) -> Path:
+    """Where the measured response of a registered detector is kept (``PTZSurrogate-v0`` reads it)."""
+    from .registry import WEIGHTS_DIR
+
+    return Path(WEIGHTS_DIR) / f"{detector}.response.json"
 
 
 def bin_index(bins, height_px: float) -> int:

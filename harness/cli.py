@@ -191,7 +191,7 @@ def detectors_response(
     """Measure a detector's score against box height per lighting x weather: the table PTZSurrogate-v0 draws from."""
     from detectors.registry import get_entry
     from detectors.response import measure_response
-    from harness.surrogate import response_table_path
+    from detectors.response import response_table_path
 
     get_entry(detector)  # an unknown name fails here, with "did you mean", before anything renders
     table = measure_response(detector, n=n, n_far=n_far, zoom_max=zoom_max, seed=seed)

@@ -17,17 +17,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Optional
 
-from detectors.response import ResponseDetector, ResponseTable
+from detectors.response import ResponseDetector, ResponseTable, response_table_path
 from scenes.geometry_world import GeometryWorld
 
 from .env import PTZEnv
 
-__all__ = ["PTZSurrogateEnv", "response_table_path", "evaluate_on_surrogate"]
-
-
-def response_table_path(detector: str) -> Path:
-    """Where the measured response of a registered detector is kept."""
-    return Path(__file__).resolve().parent.parent / "detectors" / "weights" / f"{detector}.response.json"
+__all__ = ["PTZSurrogateEnv", "evaluate_on_surrogate"]
 
 
 class PTZSurrogateEnv(PTZEnv):

@@ -52,7 +52,7 @@ def test_the_stand_in_scores_the_ground_truth_box_and_misses_what_is_out_of_view
 def test_the_shipped_response_was_measured_on_the_shipped_yolov8n():
     """Retraining the in-loop detector makes the surrogate's table stale: measure it again (harness detectors response)."""
     from detectors.registry import detector_version
-    from harness.surrogate import response_table_path
+    from detectors.response import response_table_path
 
     table = ResponseTable.load(response_table_path("yolov8n-onnx"))
     assert table.detector_version == detector_version("yolov8n-onnx"), table.command
