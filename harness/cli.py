@@ -439,10 +439,12 @@ def surrogate_eval_cmd(
             raise UserError(f"--config {config}: {e}") from None
     table = Table(title=f"PTZSurrogate-v0 ({detector}'s measured response), {episodes} episodes: {where}")
     for col in ("policy", "success", "R_total", "actions (median)", "zoom_in share", "final zoom (median)"):
-        table.add_column(col, justify="left" if col == "policy" else "right")
+        table.add_column(col, justify="left" if col == "policy" else "right", no_wrap=col == "policy")
     for name in policies:
         r = evaluate_on_surrogate(name, scenarios, episodes, seed, detector)
-        table.add_row(name, f"{r['success']:.0%}", f"{r['R_total']:.1f}", f"{r['steps_median']:.0f}",
+        # dqn:runs/surrogate/NAME/policy.zip is shown as dqn:NAME
+        label = f"dqn:{Path(name[4:]).parent.name}" if name.startswith("dqn:") and name.endswith("policy.zip") else name
+        table.add_row(label, f"{r['success']:.0%}", f"{r['R_total']:.1f}", f"{r['steps_median']:.0f}",
                       f"{r['zoom_in_share']:.1%}", f"{r['final_zoom_median']:.2f}")
     Console().print(table)
 

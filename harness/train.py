@@ -578,7 +578,8 @@ def ship_policy(run_dir: Path, name: str, command: str, checkpoint: Optional[Pat
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     record = json.loads((run_dir / "training.json").read_text())
     card = {"name": name, "command": command, "seed": cfg["seed"], "total_timesteps": cfg["total_timesteps"],
-            "num_timesteps": record["num_timesteps"], "detector": cfg["detector"], "reward": cfg["reward"],
+            "num_timesteps": record["num_timesteps"], "env_id": cfg.get("env_id", "PTZ-v0"), "gamma": cfg.get("gamma"),
+            "detector": cfg["detector"], "reward": cfg["reward"],
             "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record,
             # the in-loop detector's weights each segment trained against (a retrained detector makes the policy stale)
             "detector_versions": sorted({s["detector_version"] for s in record.get("segments", []) if s.get("detector_version")})}
