@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from scenes.atmosphere import lighting_name
+
 from .base import VEHICLE, Detections, Detector
 
 __all__ = ["HEIGHT_BINS_PX", "LIGHTING_HOURS", "response_table_path", "bin_index", "ResponseTable", "ResponseDetector", "measure_response"]
@@ -104,8 +106,6 @@ class ResponseDetector(Detector):
         return [self._detect_current() for _ in frames]
 
     def _detect_current(self) -> Detections:
-        from scenes.atmosphere import lighting_name
-
         world = self.world
         target = world.frame.target if world.frame is not None else None
         if target is None or target.visible_fraction < self.min_visible:

@@ -21,6 +21,7 @@ from detectors.response import ResponseDetector, ResponseTable, response_table_p
 from scenes.geometry_world import GeometryWorld
 
 from .env import PTZEnv
+from .errors import UserError
 
 __all__ = ["PTZSurrogateEnv", "evaluate_on_surrogate"]
 
@@ -36,8 +37,6 @@ class PTZSurrogateEnv(PTZEnv):
     def __init__(self, detector: str = "yolov8n-onnx", reward=None, camera=None, scenarios=None,
                  render_mode: Optional[str] = None, world: Any = None, detector_kwargs: Optional[dict] = None,
                  response: str | Path | None = None, min_visible: float = 0.5):
-        from harness.errors import UserError
-
         path = Path(response) if response is not None else response_table_path(detector)
         if not path.is_file():
             raise UserError(f"PTZSurrogate-v0: no measured response for {detector!r} at {path}; "

@@ -268,7 +268,9 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     ckpt = latest_checkpoint(run) if resume else None
     if resume and ckpt is None:
         raise FileNotFoundError(f"--resume: no checkpoint in {run / 'checkpoints'}")
-    env = make_vec_env(cfg, monitor_dir=run / "monitor", start_step=_checkpoint_steps(ckpt) if ckpt else 0)
+    start = _checkpoint_steps(ckpt) if ckpt is not None else 0
+    env_seed = segment_seed(cfg.seed, start)
+    env = make_vec_env(cfg, monitor_dir=run / "monitor", start_step=start)
     if ckpt is not None:
         try:
             model = DQN.load(str(ckpt), env=env, device="cpu")
@@ -285,7 +287,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
                                  f"resume it with n_envs={model.replay_buffer.n_envs}, not {cfg.n_envs}")
         remaining = max(cfg.total_timesteps - model.num_timesteps, 0)
         # DQN.load re-seeds everything (the envs' next reset included) with the first segment's seed
-        model.set_random_seed(segment_seed(cfg.seed, _checkpoint_steps(ckpt)))
+        model.set_random_seed(env_seed)
     else:
         model = DQN(
             "MlpPolicy",
@@ -312,8 +314,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))
     from detectors.registry import detector_version
 
-    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector),
-                            env_seed=segment_seed(cfg.seed, _checkpoint_steps(ckpt) if ckpt else 0))
+    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector), env_seed=env_seed)
     every = max(cfg.checkpoint_every // cfg.n_envs, 1)
     callbacks = [
         CheckpointCallback(save_freq=every, save_path=str(run / "checkpoints"), name_prefix="dqn", save_replay_buffer=True),

@@ -12,12 +12,11 @@ the response table stands in for, or is not modelled at all.
 from __future__ import annotations
 
 import functools
-import math
 
 import cv2
 import numpy as np
 
-from .camera import PTZCamera, PTZCommand
+from .camera import PTZCamera, PTZCommand, PTZState
 from .routes import route_for
 from .shadows import hull_vertices, model_to_world
 from .spec import ScenarioSpec, car_paint
@@ -73,7 +72,7 @@ class GeometryWorld:
 
     def snapshot(self) -> WorldState:
         st = self.ptz.state
-        return WorldState(self.layout_id, self.spec, self.time_s, self.frame_index, type(st)(st.pan_deg, st.tilt_deg, st.zoom))
+        return WorldState(self.layout_id, self.spec, self.time_s, self.frame_index, PTZState(st.pan_deg, st.tilt_deg, st.zoom))
 
     def restore(self, state: WorldState) -> None:
         """Nothing to do: no other env shares this world."""
