@@ -136,7 +136,7 @@ def test_every_shipped_config_loads_and_differs_from_dqn_only_where_it_says():
     from harness.train import load_config
 
     base = asdict(load_config("harness/configs/dqn.yaml"))
-    expected = {"dqn_seed1": {"seed"}, "dqn_seed2": {"seed"}, "dqn_day": {"scenarios"}, "dqn_far": {"scenarios"}, "dqn_gamma095": {"gamma"}, "dqn_mix": {"scenarios"}, "dqn_surrogate": {"gamma", "env_id", "eval_every"}, "dqn_rthres075": {"reward"},
+    expected = {"dqn_seed1": {"seed"}, "dqn_seed2": {"seed"}, "dqn_day": {"scenarios"}, "dqn_far": {"scenarios"}, "dqn_gamma095": {"gamma"}, "dqn_gamma095_seed1": {"gamma", "seed"}, "dqn_gamma095_seed2": {"gamma", "seed"}, "dqn_mix": {"scenarios"}, "dqn_surrogate": {"gamma", "env_id", "eval_every"}, "dqn_rthres075": {"reward"},
                 "dqn_extended": {"env_id"}, "dqn_search": {"env_id", "scenarios"}, "dqn_turned": {"env_id", "scenarios"}, "dqn_explore": {"train_freq", "gradient_steps"},
                 "dqn_literal": {"exploration_initial_eps", "eval_every", "train_freq", "gradient_steps"},
                 "dqn_no_rcon": {"reward"}, "dqn_no_rpos": {"reward"}, "dqn_no_rthres": {"reward"}}
