@@ -50,9 +50,10 @@ CONDITIONS = (
 
 
 def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec, zoom_max: float | None = None,
-           routes=("near", "medium", "far")):
-    """Scenarios with the camera centred on a static target on one of ``routes``, zoom log-uniform from
-    1 to ``zoom_max`` (default: the camera's longest)."""
+           routes=("near", "medium", "far"), aim_offset: float = 0.0):
+    """Scenarios with the camera aimed at a static target on one of ``routes``, zoom log-uniform from
+    1 to ``zoom_max`` (default: the camera's longest): centred, or with ``aim_offset`` > 0 aimed off
+    it by up to that fraction of the field of view in a random direction (targets cut by the frame edge)."""
     for i in range(n):
         rng = np.random.default_rng([seed, index, i])
         zoom = float(math.exp(rng.uniform(0.0, math.log(zoom_max or camera.zoom_max))))
@@ -60,6 +61,10 @@ def _views(cond: Condition, index: int, n: int, seed: int, camera: CameraSpec, z
                                camera=camera, initial_zoom=zoom)
         x, y, _ = route_for(spec).pose(0.0)
         pan, tilt = look_at_angles([*camera.mount_xy_m, camera.mount_height_m], [x, y, 0.8])
+        if aim_offset > 0:  # drawn after the scene, so the centred views stay what they were
+            r, angle = rng.uniform(0.0, aim_offset), rng.uniform(0.0, 2 * math.pi)
+            pan += r * camera.hfov_deg(zoom) * math.cos(angle)
+            tilt += r * camera.hfov_deg(zoom) * camera.height / camera.width * math.sin(angle)
         yield spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
 
 
@@ -76,12 +81,15 @@ def condition_curves(detectors: dict, n: int = 40, seed: int = 0, conditions=CON
 
 
 def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CONDITIONS, world=None,
-                      zoom_max: float | None = None, routes=("near", "medium", "far")) -> dict:
+                      zoom_max: float | None = None, routes=("near", "medium", "far"), aim_offset: float = 0.0,
+                      min_visible: float = 0.5) -> dict:
     """Each view's target height and the detector's confidence in it, per condition and detector.
 
     :param zoom_max: views are zoomed log-uniformly from 1 to this (default: the camera's longest).
     :param routes: the roads the target is parked on (one drawn per view).
-    :returns: ``{condition name: {detector name: [(VEHICLE, box height px, confidence), ...]}}``;
+    :param aim_offset: aim off the target by up to this fraction of the field of view (0: centred).
+    :param min_visible: views showing less of the target than this are left out.
+    :returns: ``{condition name: {detector name: [(VEHICLE, box height px, confidence, visible fraction), ...]}}``;
         confidence 0 where no vehicle box overlaps the target (IoU >= 0.3).
     """
     from scenes.world import World
@@ -91,9 +99,9 @@ def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CO
     out = {}
     for ci, cond in enumerate(conditions):
         frames = []
-        for spec in tqdm(_views(cond, ci, n, seed, camera, zoom_max, routes), total=n, desc=cond.name, unit="view"):
+        for spec in tqdm(_views(cond, ci, n, seed, camera, zoom_max, routes, aim_offset), total=n, desc=cond.name, unit="view"):
             frame = world.initialize(spec)
-            if frame.target is not None and frame.target.visible_fraction >= 0.5:
+            if frame.target is not None and frame.target.visible_fraction >= min_visible:
                 frames.append(frame)
         out[cond.name] = {}
         for name, det in detectors.items():
@@ -103,7 +111,7 @@ def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CO
                 v = dets.of_class(VEHICLE)
                 ious = _iou(box, v.boxes)[0] if len(v) else np.zeros(0)
                 conf = float(v.scores[ious >= 0.3].max()) if (ious >= 0.3).any() else 0.0
-                matches.append((VEHICLE, float(box[0, 3] - box[0, 1]), conf))
+                matches.append((VEHICLE, float(box[0, 3] - box[0, 1]), conf, float(frame.target.visible_fraction)))
             out[cond.name][name] = matches
     return out
 

@@ -93,7 +93,7 @@ def evaluate(detector: Detector, samples: list[ValSample], batch: int = 8) -> di
 
 def confidence_by_height(matches: list, class_id: int = VEHICLE) -> list[dict]:
     """Mean and median vehicle confidence per pixel-height bin (``None`` for a bin with no box: valid JSON, unlike NaN)."""
-    arr = np.array([(h, c) for k, h, c in matches if k == class_id], float).reshape(-1, 2)
+    arr = np.array([(m[1], m[2]) for m in matches if m[0] == class_id], float).reshape(-1, 2)  # (class, height, conf, ...)
     rows = []
     for lo, hi in zip(HEIGHT_BINS[:-1], HEIGHT_BINS[1:]):
         sel = arr[(arr[:, 0] >= lo) & (arr[:, 0] < hi), 1]

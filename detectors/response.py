@@ -8,16 +8,20 @@ image: each frame it draws one of the scores measured for the target's condition
 With :class:`scenes.geometry_world.GeometryWorld` this gives ``PTZSurrogate-v0``, on which a
 DQN trains at the paper's budget in minutes.
 
-What the table does not hold, the stand-in assumes: a score does not depend on where the
-target is in the frame, only on its box height; a target cut by the frame edge is seen as its
-measured height bin while at least ``min_visible`` of it is in view, and not at all below;
-frames are independent draws (the real detector's misses come in runs); decoys and
+A target cut by the frame edge (less than :data:`FULL_VIEW` of it in view: the camera aimed
+off it, or zoomed in past the frame on a near car) draws from the scores measured on cut
+targets of its condition and visible fraction (:data:`CUT_BINS`; tables measured without cut
+views treat it by its height while ``min_visible`` of it is in view, and miss it below).
+
+What the table does not hold, the stand-in assumes: a whole target's score does not depend on
+where it is in the frame, only on its box height; a cut target's, only on how much of it is
+in view; frames are independent draws (the real detector's misses come in runs); decoys and
 background boxes are never reported.
 """
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,10 +30,16 @@ from scenes.atmosphere import lighting_name
 
 from .base import VEHICLE, Detections, Detector
 
-__all__ = ["HEIGHT_BINS_PX", "LIGHTING_HOURS", "response_table_path", "bin_index", "ResponseTable", "ResponseDetector", "measure_response"]
+__all__ = ["HEIGHT_BINS_PX", "CUT_BINS", "FULL_VIEW", "LIGHTING_HOURS", "response_table_path", "bin_index", "ResponseTable", "ResponseDetector", "measure_response", "plot_response"]
 
 HEIGHT_BINS_PX = (0, 8, 12, 16, 20, 24, 28, 34, 42, 52, 64, 80, 100, 130, 170, 10_000)
 """box-height bin edges (pixels)"""
+
+FULL_VIEW = 0.9
+"""a target with at least this share of its outline in the frame is scored by its height"""
+
+CUT_BINS = (0.0, 0.25, 0.5, 0.75, FULL_VIEW)
+"""visible-fraction bin edges for targets cut by the frame edge"""
 
 LIGHTING_HOURS = {"day": (8.5, 16.0), "dusk": (17.4, 18.35), "night": (20.0, 28.0)}
 """the hours each lighting is measured at (the premise suite's)"""
@@ -58,33 +68,49 @@ class ResponseTable:
     command: str = ""
     seed: int = 0
     bins: tuple[int, ...] = HEIGHT_BINS_PX
+    cut_scores: dict[str, list[list[float]]] = field(default_factory=dict)
+    """condition -> one list of scores per bin of :data:`CUT_BINS`, for targets cut by the frame edge
+    (empty in a table measured without cut views)"""
 
-    def samples(self, condition: str, height_px: float) -> list[float]:
-        """The scores measured nearest to ``height_px`` in ``condition`` (the nearest bin that has any)."""
+    def samples(self, condition: str, height_px: float, visible: float = 1.0) -> list[float]:
+        """The scores measured nearest to ``height_px`` in ``condition`` (the nearest bin that has any),
+        or, for a target cut by the frame edge (``visible`` < :data:`FULL_VIEW`), nearest to its visible fraction."""
         if condition not in self.scores:
             raise KeyError(f"no measured response for condition {condition!r}; measured: {', '.join(sorted(self.scores))}")
-        per_bin = self.scores[condition]
-        i = bin_index(self.bins, height_px)
-        for d in range(len(per_bin)):  # nearest non-empty bin, the smaller one first
-            for j in (i - d, i + d):
-                if 0 <= j < len(per_bin) and per_bin[j]:
-                    return per_bin[j]
-        return [0.0]
+        if visible < FULL_VIEW and self.cut_scores.get(condition):
+            return _nearest_measured(self.cut_scores[condition], bin_index(CUT_BINS, visible))
+        return _nearest_measured(self.scores[condition], bin_index(self.bins, height_px))
 
     def save(self, path: Path | str) -> Path:
         path = Path(path)
         tmp = path.with_suffix(path.suffix + ".tmp")
         tmp.write_text(json.dumps({"detector": self.detector, "detector_version": self.detector_version,
                                    "command": self.command, "seed": self.seed, "bins": list(self.bins),
-                                   "scores": {k: [[round(s, 4) for s in b] for b in v] for k, v in self.scores.items()}},
-                                  indent=1))
+                                   "scores": _rounded(self.scores), "cut_bins": list(CUT_BINS),
+                                   "cut_scores": _rounded(self.cut_scores)}, indent=1))
         tmp.replace(path)
         return path
 
     @classmethod
     def load(cls, path: Path | str) -> "ResponseTable":
         d = json.loads(Path(path).read_text())
-        return cls(d["detector"], d["detector_version"], d["scores"], d.get("command", ""), d.get("seed", 0), tuple(d["bins"]))
+        if d.get("cut_scores") and tuple(d["cut_bins"]) != CUT_BINS:
+            raise ValueError(f"{path}: measured with cut bins {d['cut_bins']}, not {list(CUT_BINS)}; measure it again")
+        return cls(d["detector"], d["detector_version"], d["scores"], d.get("command", ""), d.get("seed", 0), tuple(d["bins"]),
+                   d.get("cut_scores", {}))
+
+
+def _nearest_measured(per_bin: list[list[float]], i: int) -> list[float]:
+    """The scores of bin ``i``, or of the nearest bin that has any (the smaller one first); ``[0.0]`` if none has."""
+    for d in range(len(per_bin)):
+        for j in (i - d, i + d):
+            if 0 <= j < len(per_bin) and per_bin[j]:
+                return per_bin[j]
+    return [0.0]
+
+
+def _rounded(scores: dict[str, list[list[float]]]) -> dict[str, list[list[float]]]:
+    return {k: [[round(s, 4) for s in b] for b in v] for k, v in scores.items()}
 
 
 class ResponseDetector(Detector):
@@ -93,7 +119,8 @@ class ResponseDetector(Detector):
     :param world: anything with a ``frame`` (the last :class:`scenes.world.Frame` it gave) and a
         ``spec`` (its scenario): :class:`scenes.geometry_world.GeometryWorld`.
     :param table: the measured response.
-    :param min_visible: a target with less of its outline in view is not detected.
+    :param min_visible: with a table measured without cut views, a target with less of its outline
+        in view is not detected (a table with them says how often a cut target is).
     """
 
     name = "response"
@@ -108,28 +135,31 @@ class ResponseDetector(Detector):
     def _detect_current(self) -> Detections:
         world = self.world
         target = world.frame.target if world.frame is not None else None
-        if target is None or target.visible_fraction < self.min_visible:
+        if target is None or (not self.table.cut_scores and target.visible_fraction < self.min_visible):
             return Detections()
         spec = world.spec
         condition = f"{lighting_name(world.hour, spec.weather)}, {spec.weather_name or 'clear'}"
         x0, y0, x1, y1 = target.box
         rng = np.random.default_rng([spec.seed, world.frame_index, 7])  # the same episode draws the same scores
-        score = float(rng.choice(self.table.samples(condition, y1 - y0)))
+        score = float(rng.choice(self.table.samples(condition, y1 - y0, target.visible_fraction)))
         if score <= 0.0:
             return Detections()
         return Detections(np.array([target.box], np.float32), np.array([score], np.float32), np.array([VEHICLE]))
 
 
-def measure_response(detector: str, n: int = 80, n_far: int = 80, zoom_max: float = 3.0,
-                     weathers=("clear", "overcast", "fog", "rain", "snow"), lightings=tuple(LIGHTING_HOURS), seed: int = 0,
-                     world=None) -> ResponseTable:
+def measure_response(detector: str, n: int = 80, n_far: int = 80, zoom_max: float = 3.0, n_cut: int = 80,
+                     aim_offset: float = 0.6, weathers=("clear", "overcast", "fog", "rain", "snow"),
+                     lightings=tuple(LIGHTING_HOURS), seed: int = 0, world=None) -> ResponseTable:
     """Measure a registered detector's score for the target against its box height, per lighting x weather.
 
     The views are :func:`detectors.curves.condition_matches`': a static target, the camera centred
     on it, zoom log-uniform from 1. ``n`` views per condition on any road up to ``zoom_max`` (3
     puts most views at the heights the policies act at: about 11-27 px on the far road at zoom 1,
     150 px on the near one at 3), then ``n_far`` on the far road up to zoom 2, where the score
-    turns from unsure to sure (12-40 px) and a policy has to decide whether to zoom.
+    turns from unsure to sure (12-40 px) and a policy has to decide whether to zoom, and ``n_cut``
+    on any road at any zoom with the camera aimed off the target by up to ``aim_offset`` of the
+    field of view: targets cut by the frame edge, and near cars zoomed past the frame (those
+    still :data:`FULL_VIEW` in view join the height bins).
     """
     from scenes.world import World
 
@@ -139,11 +169,54 @@ def measure_response(detector: str, n: int = 80, n_far: int = 80, zoom_max: floa
     conditions = [Condition(f"{lighting}, {weather}", LIGHTING_HOURS[lighting], weather) for lighting in lightings for weather in weathers]
     dets, world = {detector: make_detector(detector)}, world or World()
     scores: dict[str, list[list[float]]] = {c.name: [[] for _ in range(len(HEIGHT_BINS_PX) - 1)] for c in conditions}
-    for views, zmax, routes, offset in ((n, zoom_max, ("near", "medium", "far"), 0), (n_far, 2.0, ("far",), 1)):
+    cut: dict[str, list[list[float]]] = {c.name: [[] for _ in range(len(CUT_BINS) - 1)] for c in conditions}
+    passes = ((n, zoom_max, ("near", "medium", "far"), 0.0, 0), (n_far, 2.0, ("far",), 0.0, 1),
+              (n_cut, None, ("near", "medium", "far"), aim_offset, 2))
+    for views, zmax, routes, off, offset in passes:
         if views == 0:
             continue
-        matches = condition_matches(dets, views, seed + offset * 1_000_003, conditions, world, zmax, routes)
+        matches = condition_matches(dets, views, seed + offset * 1_000_003, conditions, world, zmax, routes,
+                                    aim_offset=off, min_visible=0.5 if off == 0 else 0.01)
         for cond, per_det in matches.items():
-            for _, height, conf in per_det[detector]:
-                scores[cond][bin_index(HEIGHT_BINS_PX, height)].append(conf)
-    return ResponseTable(detector, detector_version(detector), scores, seed=seed)
+            for _, height, conf, visible in per_det[detector]:
+                if visible >= FULL_VIEW:
+                    scores[cond][bin_index(HEIGHT_BINS_PX, height)].append(conf)
+                else:
+                    cut[cond][bin_index(CUT_BINS, visible)].append(conf)
+    return ResponseTable(detector, detector_version(detector), scores, seed=seed, cut_scores=cut if n_cut else {})
+
+
+def plot_response(table: ResponseTable, out: Path | str) -> Path:
+    """Mean measured score against box height (whole targets) and against the visible fraction (cut
+    targets), one line per condition: what the stand-in draws from."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .evaluate import save_figure
+
+    fig, (by_height, by_cut) = plt.subplots(1, 2, figsize=(10.5, 4.2), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
+    colours = {"clear": "tab:blue", "overcast": "tab:gray", "fog": "tab:orange", "rain": "tab:green", "snow": "tab:purple"}
+    styles = {"day": "-", "dusk": "--", "night": ":"}
+    mids = [np.sqrt(max(lo, 4) * hi) for lo, hi in zip(table.bins[:-2], table.bins[1:-1])] + [table.bins[-2] * 1.3]
+    cut_mids = [(lo + hi) / 2 for lo, hi in zip(CUT_BINS[:-1], CUT_BINS[1:])]
+    for condition, per_bin in table.scores.items():
+        lighting, weather = condition.split(", ")
+        style = dict(color=colours.get(weather, "k"), linestyle=styles.get(lighting, "-"), marker=".")
+        xs = [m for m, b in zip(mids, per_bin) if b]
+        by_height.plot(xs, [np.mean(b) for b in per_bin if b], label=condition, **style)
+        cut = table.cut_scores.get(condition, [])
+        if any(cut):
+            by_cut.plot([m for m, b in zip(cut_mids, cut) if b], [np.mean(b) for b in cut if b], **style)
+    by_height.set_xscale("log")
+    ticks = [8, 16, 32, 64, 128, 256]
+    by_height.set_xticks(ticks, [str(t) for t in ticks])
+    by_height.set(xlabel="box height (px), target whole in view", ylabel="mean best vehicle score (0: missed)", ylim=(0, 1.02),
+                  title=f"{table.detector} {table.detector_version}")
+    by_height.legend(fontsize=6, ncol=3, loc="lower right")
+    by_cut.set(xlabel="share of the target in view (cut by the frame edge)", ylim=(0, 1.02), xlim=(0, FULL_VIEW),
+               title="targets cut by the frame edge")
+    for ax in (by_height, by_cut):
+        ax.grid(alpha=0.3)
+    return save_figure(fig, out)

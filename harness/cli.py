@@ -184,21 +184,24 @@ def detectors_response(
     n: int = typer.Option(80, min=1, help="views per lighting x weather condition (15 conditions), on any road"),
     n_far: int = typer.Option(80, min=0, help="further views per condition on the far road, zoom 1-2 (12-40 px tall)"),
     zoom_max: float = typer.Option(3.0, min=1.0, help="the any-road views are zoomed log-uniformly from 1 to this"),
+    n_cut: int = typer.Option(80, min=0, help="further views per condition at any zoom with the camera aimed off the target "
+                              "(up to --aim-offset of the field of view): targets cut by the frame edge"),
+    aim_offset: float = typer.Option(0.6, min=0.0, max=2.0, help="how far off the target the cut views aim (fraction of the field of view)"),
     seed: int = typer.Option(0, min=0),
     out: Optional[Path] = typer.Option(None, help="table to write (default detectors/weights/DETECTOR.response.json, "
                                        "which PTZSurrogate-v0 reads)"),
 ) -> None:
     """Measure a detector's score against box height per lighting x weather: the table PTZSurrogate-v0 draws from."""
     from detectors.registry import get_entry
-    from detectors.response import measure_response
-    from detectors.response import response_table_path
+    from detectors.response import measure_response, plot_response, response_table_path
 
     get_entry(detector)  # an unknown name fails here, with "did you mean", before anything renders
-    table = measure_response(detector, n=n, n_far=n_far, zoom_max=zoom_max, seed=seed)
+    table = measure_response(detector, n=n, n_far=n_far, zoom_max=zoom_max, n_cut=n_cut, aim_offset=aim_offset, seed=seed)
     table.command = " ".join(["harness detectors response", f"--detector {detector}", f"--n {n}", f"--n-far {n_far}",
-                              f"--zoom-max {zoom_max:g}", f"--seed {seed}"])
+                              f"--zoom-max {zoom_max:g}", f"--n-cut {n_cut}", f"--aim-offset {aim_offset:g}", f"--seed {seed}"])
     path = table.save(out or response_table_path(detector))
-    Console().print(f"wrote {path} ({detector} {table.detector_version})")
+    figure = plot_response(table, path.with_suffix(".png"))
+    Console().print(f"wrote {path} and {figure} ({detector} {table.detector_version})")
 
 
 @detectors_app.command("false-positives")
