@@ -314,7 +314,8 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))
     from detectors.registry import detector_version
 
-    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector), env_seed=env_seed)
+    record = TrainingRecord(run, ckpt, detector_version=detector_version(cfg.detector), env_seed=env_seed,
+                            stand_in=_stand_in(cfg))
     every = max(cfg.checkpoint_every // cfg.n_envs, 1)
     callbacks = [
         CheckpointCallback(save_freq=every, save_path=str(run / "checkpoints"), name_prefix="dqn", save_replay_buffer=True),
@@ -352,6 +353,22 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     return final
 
 
+def _stand_in(cfg: "DQNConfig") -> dict | None:
+    """On ``PTZSurrogate-v0``: which response table the stand-in detector draws from (its file, the
+    command that measured it and a hash of its contents), so a policy names the table it learned on."""
+    if cfg.env_id != "PTZSurrogate-v0":
+        return None
+    import hashlib
+
+    from detectors.response import ResponseTable, response_table_path
+
+    path = Path(cfg.env_kwargs.get("response") or response_table_path(cfg.detector))
+    if not path.is_file():
+        return None  # the env names the missing table, with the command that measures it
+    return {"response_table": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
+            "command": ResponseTable.load(path).command}
+
+
 class TrainingRecord:
     """``training.json``: the run's steps and wall time, one segment per start or resume.
 
@@ -366,13 +383,16 @@ class TrainingRecord:
     PAUSE_S = 300.0
     """no env step (greedy evaluation and checkpoint writes included) takes this long"""
 
-    def __init__(self, run: Path, ckpt: Path | None, detector_version: str = "", env_seed: int | None = None):
+    def __init__(self, run: Path, ckpt: Path | None, detector_version: str = "", env_seed: int | None = None,
+                 stand_in: dict | None = None):
         """:param detector_version: fingerprint of the in-loop detector's weights this segment trains against.
         :param env_seed: the segment's env base seed (:func:`segment_seed`): env ``i`` is reset with ``env_seed + i``.
+        :param stand_in: on ``PTZSurrogate-v0``, the response table the stand-in detector draws from (:func:`_stand_in`).
         """
         self.path = run / "training.json"
         self.detector_version = detector_version
         self.env_seed = env_seed
+        self.stand_in = stand_in
         before = json.loads(self.path.read_text()).get("segments", []) if ckpt is not None and self.path.is_file() else []
         # records written before segments had step ranges: one segment from step 0
         before = [{**seg, "from_step": seg.get("from_step", 0), "to_step": seg.get("to_step", seg.get("steps", 0))} for seg in before]
@@ -396,6 +416,8 @@ class TrainingRecord:
         seg = {"from_step": self.start, "to_step": int(num_timesteps), "seconds": round(elapsed, 1),
                "paused_seconds": round(self.paused, 1), "resumed_from": self.resumed_from, "finished": finished,
                "machine": machine(), "detector_version": self.detector_version, "env_seed": self.env_seed}
+        if self.stand_in:
+            seg["stand_in"] = self.stand_in
         segments = [*self.before, seg]
         done = int(num_timesteps) - self.start
         wall = sum(s["seconds"] for s in segments)
@@ -584,6 +606,9 @@ def ship_policy(run_dir: Path, name: str, command: str, checkpoint: Optional[Pat
             "scenarios": cfg["scenarios"], "n_envs": cfg["n_envs"], "training": record,
             # the in-loop detector's weights each segment trained against (a retrained detector makes the policy stale)
             "detector_versions": sorted({s["detector_version"] for s in record.get("segments", []) if s.get("detector_version")})}
+    stand_ins = [s["stand_in"] for s in record.get("segments", []) if s.get("stand_in")]
+    if stand_ins:  # PTZSurrogate-v0: the response tables the stand-in detector drew from
+        card["stand_in"] = [dict(t) for t in {tuple(sorted(t.items())) for t in stand_ins}]
     if checkpoint is not None:
         card["checkpoint"] = {"file": Path(checkpoint).name, **(selection or {})}
         # the policy's own steps (SB3 names checkpoints dqn_N_steps.zip); the run's are in "training"

@@ -1,5 +1,6 @@
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,4 +71,9 @@ def test_a_dqn_trains_on_the_surrogate_through_harness_train(tmp_path):
                              "eval_every=0", f"out={tmp_path / 'run'}", "env_id=PTZSurrogate-v0"])
     cfg = replace(cfg, env_kwargs={"response": str(_table(tmp_path))})
     path = train(cfg, progress=False)
-    assert path.is_file() and json.loads((path.parent / "training.json").read_text())["num_timesteps"] == 300
+    record = json.loads((path.parent / "training.json").read_text())
+    assert path.is_file() and record["num_timesteps"] == 300
+    import hashlib
+
+    table = Path(cfg.env_kwargs["response"])  # the policy names the table its stand-in drew from
+    assert record["segments"][0]["stand_in"]["sha256"] == hashlib.sha256(table.read_bytes()).hexdigest()[:12]
