@@ -15,8 +15,18 @@ views treat it by its height while ``min_visible`` of it is in view, and miss it
 
 What the table does not hold, the stand-in assumes: a whole target's score does not depend on
 where it is in the frame, only on its box height; a cut target's, only on how much of it is
-in view; frames are independent draws (the real detector's misses come in runs); decoys and
-background boxes are never reported.
+in view; decoys and background boxes are never reported.
+
+How a frame's score is drawn (``draws``): ``"persistent"`` (the default) gives each episode's
+target one quantile of the measured scores, drawn once, and each frame takes the scores of the
+target's current bin at that quantile, moved by a little noise (``frame_jitter``, in quantile
+units). It models what the rendered world shows: a view hardly changes its score from one
+frame to the next (mean |change| 0.01-0.03 between YOLOv8n frames at a fixed zoom, against a
+spread of 0.36 between episodes), so a car the detector is unsure of stays unsure until the
+camera changes the view, and misses come in runs. The quantile is kept across bins: a car
+that is hard at 16 px is taken to be as hard, relatively, at 30 px. ``"independent"`` draws
+any measured score of the bin each frame, as the first surrogate did: an unsure car then
+passes 0.9 now and then by chance, so waiting pays where on ``PTZ-v0`` it does not.
 """
 from __future__ import annotations
 
@@ -30,7 +40,7 @@ from scenes.atmosphere import lighting_name
 
 from .base import VEHICLE, Detections, Detector
 
-__all__ = ["HEIGHT_BINS_PX", "CUT_BINS", "FULL_VIEW", "LIGHTING_HOURS", "response_table_path", "bin_index", "ResponseTable", "ResponseDetector", "measure_response", "plot_response"]
+__all__ = ["HEIGHT_BINS_PX", "CUT_BINS", "FULL_VIEW", "LIGHTING_HOURS", "DRAWS", "FRAME_JITTER", "frame_to_frame_change", "response_table_path", "bin_index", "ResponseTable", "ResponseDetector", "measure_response", "plot_response"]
 
 HEIGHT_BINS_PX = (0, 8, 12, 16, 20, 24, 28, 34, 42, 52, 64, 80, 100, 130, 170, 10_000)
 """box-height bin edges (pixels)"""
@@ -40,6 +50,16 @@ FULL_VIEW = 0.9
 
 CUT_BINS = (0.0, 0.25, 0.5, 0.75, FULL_VIEW)
 """visible-fraction bin edges for targets cut by the frame edge"""
+
+DRAWS = ("persistent", "independent")
+"""how :class:`ResponseDetector` draws a frame's score (the first is the default; see the module docstring)"""
+
+FRAME_JITTER = 0.05
+"""frame-to-frame noise of a persistent draw, in quantile units: over the shipped YOLOv8n table's
+bins it moves the score by 0.015 a frame on average (:func:`frame_to_frame_change`), as much as
+YOLOv8n's score moves between rendered frames while ``servo`` or ``oracle`` pans or tilts at a
+fixed zoom (0.014-0.015 in the paper run's distance suite; 0.011 holding still). Independent
+draws move it by 0.08."""
 
 LIGHTING_HOURS = {"day": (8.5, 16.0), "dusk": (17.4, 18.35), "night": (20.0, 28.0)}
 """the hours each lighting is measured at (the premise suite's)"""
@@ -121,13 +141,20 @@ class ResponseDetector(Detector):
     :param table: the measured response.
     :param min_visible: with a table measured without cut views, a target with less of its outline
         in view is not detected (a table with them says how often a cut target is).
+    :param draws: one of :data:`DRAWS`: ``"persistent"`` (a quantile kept for the episode) or
+        ``"independent"`` (a fresh draw each frame); see the module docstring.
+    :param frame_jitter: the frame-to-frame noise of a persistent draw (quantile units).
     """
 
     name = "response"
 
-    def __init__(self, world, table: ResponseTable, min_visible: float = 0.5):
+    def __init__(self, world, table: ResponseTable, min_visible: float = 0.5, draws: str = DRAWS[0],
+                 frame_jitter: float = FRAME_JITTER):
+        if draws not in DRAWS:
+            raise ValueError(f"draws must be one of {', '.join(DRAWS)}, not {draws!r}")
         super().__init__(conf=0.0)
         self.world, self.table, self.min_visible = world, table, min_visible
+        self.draws, self.frame_jitter = draws, frame_jitter
 
     def _detect_batch(self, frames: list[np.ndarray]) -> list[Detections]:
         return [self._detect_current() for _ in frames]
@@ -140,11 +167,39 @@ class ResponseDetector(Detector):
         spec = world.spec
         condition = f"{lighting_name(world.hour, spec.weather)}, {spec.weather_name or 'clear'}"
         x0, y0, x1, y1 = target.box
+        samples = self.table.samples(condition, y1 - y0, target.visible_fraction)
         rng = np.random.default_rng([spec.seed, world.frame_index, 7])  # the same episode draws the same scores
-        score = float(rng.choice(self.table.samples(condition, y1 - y0, target.visible_fraction)))
+        if self.draws == "independent":
+            score = float(rng.choice(samples))
+        else:
+            quantile = np.random.default_rng([spec.seed, 11]).uniform()  # the episode's target, once
+            q = float(np.clip(quantile + self.frame_jitter * rng.standard_normal(), 0.0, 1.0))
+            ranked = sorted(samples)
+            score = float(ranked[int(round(q * (len(ranked) - 1)))])
         if score <= 0.0:
             return Detections()
         return Detections(np.array([target.box], np.float32), np.array([score], np.float32), np.array([VEHICLE]))
+
+
+def frame_to_frame_change(table: ResponseTable, draws: str = DRAWS[0], frame_jitter: float = FRAME_JITTER,
+                          pairs: int = 200, seed: int = 0) -> float:
+    """The mean |score change| between two consecutive frames of one view, over every whole-target bin
+    of ``table`` with 3 or more scores (each bin weighted alike): how jumpy a stand-in's scores are."""
+    rng = np.random.default_rng(seed)
+    changes = []
+    for per_bin in table.scores.values():
+        for scores in per_bin:
+            if len(scores) < 3:
+                continue
+            ranked = np.sort(scores)
+            for _ in range(pairs):
+                if draws == "independent":
+                    a, b = rng.choice(ranked, 2)
+                else:
+                    q = np.clip(rng.uniform() + frame_jitter * rng.standard_normal(2), 0.0, 1.0)
+                    a, b = ranked[np.round(q * (len(ranked) - 1)).astype(int)]
+                changes.append(abs(a - b))
+    return float(np.mean(changes))
 
 
 def measure_response(detector: str, n: int = 80, n_far: int = 80, zoom_max: float = 3.0, n_cut: int = 80,

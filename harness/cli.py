@@ -419,13 +419,19 @@ def surrogate_eval_cmd(
     episodes: int = typer.Option(50, min=1),
     seed: int = typer.Option(0, min=0),
     detector: str = typer.Option("yolov8n-onnx", help="whose measured response stands in for the detector"),
+    draws: str = typer.Option("persistent", help="how the stand-in draws a frame's score: persistent (a quantile kept "
+                              "for the episode, as the rendered world behaves) or independent (a fresh draw each frame)"),
 ) -> None:
     """Play policies on PTZSurrogate-v0 (the world's geometry, a detector's measured response): a check in seconds, not a result."""
     from harness.surrogate import evaluate_on_surrogate
     from harness.train import load_config
 
+    from detectors.response import DRAWS
+
     if suite is not None and config is not None:
         raise UserError("give --suite or --config, not both")
+    if draws not in DRAWS:
+        raise UserError(f"--draws {draws}: one of {', '.join(DRAWS)}")
     if suite is not None:
         from eval.suite import load_suite
 
@@ -440,13 +446,13 @@ def surrogate_eval_cmd(
             scenarios, where = load_config(config).scenarios, f"training scenes of {config}"
         except (OSError, ValueError) as e:
             raise UserError(f"--config {config}: {e}") from None
-    table = Table(title=f"PTZSurrogate-v0 ({detector}'s measured response), {episodes} episodes: {where}")
+    table = Table(title=f"PTZSurrogate-v0 ({detector}'s measured response, {draws} draws), {episodes} episodes: {where}")
     for col in ("policy", "success", "R_total", "actions (median)", "zoom_in share", "final zoom (median)"):
         table.add_column(col, justify="left" if col == "policy" else "right", no_wrap=col == "policy")
     for name in policies:
-        r = evaluate_on_surrogate(name, scenarios, episodes, seed, detector)
-        # dqn:runs/surrogate/NAME/policy.zip is shown as dqn:NAME
-        label = f"dqn:{Path(name[4:]).parent.name}" if name.startswith("dqn:") and name.endswith("policy.zip") else name
+        r = evaluate_on_surrogate(name, scenarios, episodes, seed, detector, draws=draws)
+        # dqn:runs/surrogate/NAME/policy.zip is shown as dqn:surrogate/NAME
+        label = "dqn:" + "/".join(Path(name[4:]).parts[-3:-1]) if name.startswith("dqn:") and name.endswith("policy.zip") else name
         table.add_row(label, f"{r['success']:.0%}", f"{r['R_total']:.1f}", f"{r['steps_median']:.0f}",
                       f"{r['zoom_in_share']:.1%}", f"{r['final_zoom_median']:.2f}")
     Console().print(table)

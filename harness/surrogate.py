@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Optional
 
-from detectors.response import ResponseDetector, ResponseTable, response_table_path
+from detectors.response import DRAWS, FRAME_JITTER, ResponseDetector, ResponseTable, response_table_path
 from scenes.geometry_world import GeometryWorld
 
 from .env import PTZEnv
@@ -32,23 +32,30 @@ class PTZSurrogateEnv(PTZEnv):
     :param detector: the registered detector whose measured response stands in for it.
     :param response: a response table file instead of ``detectors/weights/DETECTOR.response.json``.
     :param min_visible: passed to :class:`ResponseDetector`.
+    :param draws: how the stand-in draws a frame's score (:data:`detectors.response.DRAWS`).
+    :param frame_jitter: the frame-to-frame noise of a persistent draw.
     """
 
     def __init__(self, detector: str = "yolov8n-onnx", reward=None, camera=None, scenarios=None,
                  render_mode: Optional[str] = None, world: Any = None, detector_kwargs: Optional[dict] = None,
-                 response: str | Path | None = None, min_visible: float = 0.5):
+                 response: str | Path | None = None, min_visible: float = 0.5, draws: str = DRAWS[0],
+                 frame_jitter: float = FRAME_JITTER):
         path = Path(response) if response is not None else response_table_path(detector)
         if not path.is_file():
             raise UserError(f"PTZSurrogate-v0: no measured response for {detector!r} at {path}; "
                             f"measure it with: harness detectors response --detector {detector}")
         world = GeometryWorld()  # always its own: a SAPIEN world passed in would not be used
-        super().__init__(detector=ResponseDetector(world, ResponseTable.load(path), min_visible), reward=reward,
+        if draws not in DRAWS:
+            raise UserError(f"PTZSurrogate-v0: draws must be one of {', '.join(DRAWS)}, not {draws!r}")
+        stand_in = ResponseDetector(world, ResponseTable.load(path), min_visible, draws, frame_jitter)
+        super().__init__(detector=stand_in, reward=reward,
                          camera=camera, scenarios=scenarios, render_mode=render_mode, world=world)
         self.detector_name = detector
 
 
 def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: int = 50, seed: int = 0,
-                          detector: str = "yolov8n-onnx", response: str | Path | None = None) -> dict[str, float]:
+                          detector: str = "yolov8n-onnx", response: str | Path | None = None,
+                          draws: str = DRAWS[0]) -> dict[str, float]:
     """Play a policy on ``PTZSurrogate-v0``, episode ``i`` seeded ``seed + i``; a summary of what it did.
 
     :param policy: a policy name as the suites take it (``dqn``, ``servo``, ``dqn:PATH``, ...).
@@ -62,7 +69,7 @@ def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: 
 
     from .policies import make_policy
 
-    env = PTZSurrogateEnv(detector, scenarios=scenarios, response=response)
+    env = PTZSurrogateEnv(detector, scenarios=scenarios, response=response, draws=draws)
     agent = make_policy(policy, seed=seed)
     successes, totals, steps, zooms, actions = [], [], [], [], []
     for i in range(episodes):

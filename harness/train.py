@@ -360,13 +360,14 @@ def _stand_in(cfg: "DQNConfig") -> dict | None:
         return None
     import hashlib
 
-    from detectors.response import ResponseTable, response_table_path
+    from detectors.response import DRAWS, FRAME_JITTER, ResponseTable, response_table_path
 
     path = Path(cfg.env_kwargs.get("response") or response_table_path(cfg.detector))
     if not path.is_file():
         return None  # the env names the missing table, with the command that measures it
     return {"response_table": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
-            "command": ResponseTable.load(path).command}
+            "command": ResponseTable.load(path).command, "draws": cfg.env_kwargs.get("draws", DRAWS[0]),
+            "frame_jitter": cfg.env_kwargs.get("frame_jitter", FRAME_JITTER)}
 
 
 class TrainingRecord:

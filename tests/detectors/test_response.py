@@ -32,7 +32,7 @@ def test_the_stand_in_scores_the_ground_truth_box_and_misses_what_is_out_of_view
     spec = random_scenario(np.random.default_rng(1), hours=(9.0, 10.0), weathers=["clear"], routes=["medium"],
                            camera=cam, aim_offset_frac=0.0)
     table = _table({i: [0.0, 0.6, 0.9] for i in range(len(HEIGHT_BINS_PX) - 1)})
-    det = ResponseDetector(world, table)
+    det = ResponseDetector(world, table, draws="independent")
     frame = world.initialize(spec)
     first = [det.detect(frame.rgb) for _ in range(3)]
     assert all(len(d) == len(first[0]) for d in first)  # one frame, one draw: asking again gives the same answer
@@ -110,3 +110,32 @@ def test_measuring_a_response_bins_whole_targets_by_height_and_cut_ones_by_how_m
     assert len(whole) + len(cut) <= 3 + 8
     assert all(0.0 <= s <= 1.0 for s in whole + cut)
     assert len(table.cut_scores["day, clear"]) == 4  # one list per bin of CUT_BINS
+
+
+def test_persistent_draws_keep_a_view_as_steady_as_the_rendered_world_and_misses_in_runs():
+    from detectors.response import FRAME_JITTER, frame_to_frame_change, response_table_path
+
+    table = ResponseTable.load(response_table_path("yolov8n-onnx"))
+    # YOLOv8n's score moves 0.011-0.026 between rendered frames at a fixed zoom (paper run, distance suite)
+    assert 0.01 <= frame_to_frame_change(table, "persistent", FRAME_JITTER) <= 0.02
+    assert frame_to_frame_change(table, "independent") > 0.05
+
+    world, cam = GeometryWorld(), CameraSpec()
+    unsure = _table({i: [0.0, 0.0, 0.3, 0.5, 0.7, 0.92, 0.95, 0.97, 0.99] for i in range(len(HEIGHT_BINS_PX) - 1)})
+    per_episode = []
+    for seed in range(12):
+        spec = random_scenario(np.random.default_rng(seed), hours=(9.0, 10.0), weathers=["clear"], routes=["medium"],
+                               camera=cam, aim_offset_frac=0.0)
+        det = ResponseDetector(world, unsure)
+        world.initialize(spec)
+        scores = []
+        for _ in range(20):
+            world.step(6)
+            d = det.detect(world.render().rgb)
+            scores.append(float(d.scores[0]) if len(d) else 0.0)
+        per_episode.append(scores)
+    spreads = [len(set(s)) for s in per_episode]
+    assert max(spreads) <= 3  # one episode keeps to one or two neighbouring measured scores
+    assert len({s[0] for s in per_episode}) >= 4  # and episodes differ
+    with pytest.raises(ValueError, match="draws"):
+        ResponseDetector(world, unsure, draws="sometimes")
