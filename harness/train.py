@@ -365,7 +365,9 @@ def _stand_in(cfg: "DQNConfig") -> dict | None:
     path = Path(cfg.env_kwargs.get("response") or response_table_path(cfg.detector))
     if not path.is_file():
         return None  # the env names the missing table, with the command that measures it
-    return {"response_table": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
+    root = Path(__file__).resolve().parent.parent
+    shown = path.resolve().relative_to(root) if path.resolve().is_relative_to(root) else path
+    return {"response_table": str(shown), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:12],
             "command": ResponseTable.load(path).command, "draws": cfg.env_kwargs.get("draws", DRAWS[0]),
             "frame_jitter": cfg.env_kwargs.get("frame_jitter", FRAME_JITTER)}
 
