@@ -60,6 +60,7 @@ def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: 
 
     :param policy: a policy name as the suites take it (``dqn``, ``servo``, ``dqn:PATH``, ...).
     :param scenarios: the :class:`~harness.env.ScenarioDistribution` fields the scenes are drawn with.
+    :param draws: how the stand-in draws a frame's score (:data:`detectors.response.DRAWS`).
     :returns: episodes, success rate, mean R_total, median actions, the share of ``zoom_in`` actions,
         and the median zoom at the end.
     """
