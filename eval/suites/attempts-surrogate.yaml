@@ -1,12 +1,13 @@
 # The shipped dqn against dqn-surrogate (attempt 9, gamma 0.95, trained on PTZSurrogate-v0; seeds 0-2, pooled
 # as 'dqn-surrogate (3 seeds)') on the attempts suite's scenes, paired by episode (results/ANALYSIS.md,
-# "Training on the surrogate") and dqn-gamma095 (the same gamma trained on PTZ-v0). Every episode runs on PTZ-v0,
+# "Training on the surrogate") and the dqn-gamma095 seeds (the same gamma trained on PTZ-v0, seeds 0-2, pooled as
+# 'dqn-gamma095 (3 seeds)'). Every episode runs on PTZ-v0,
 # the rendered world with the real detectors.
 name: attempts-surrogate
 description: dqn against the surrogate-trained dqn-surrogate seeds and servo/oracle on the attempts suite's scenes; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
-policies: [dqn, 'dqn-surrogate*', dqn-gamma095]
+policies: [dqn, 'dqn-surrogate*', 'dqn-gamma095*']
 primary_policy: dqn
 baselines: [servo, oracle]
 cells:

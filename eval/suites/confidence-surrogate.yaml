@@ -1,11 +1,11 @@
 # Table 1's far-road scenes (the confidence suite) for the shipped dqn and the surrogate-trained dqn-surrogate
-# seeds (attempt 9; results/ANALYSIS.md, "Training on the surrogate") and dqn-gamma095 (attempt 9 trained on PTZ-v0),
+# seeds (attempt 9; results/ANALYSIS.md, "Training on the surrogate") and the dqn-gamma095 seeds (attempt 9 trained on PTZ-v0),
 # every shipped detector, on PTZ-v0.
 name: confidence-surrogate
 description: Table 1's far-road scenes; each detector alone vs detector + dqn or the dqn-surrogate seeds
 table: table1
 detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
-policies: [dqn, 'dqn-surrogate*', dqn-gamma095]
+policies: [dqn, 'dqn-surrogate*', 'dqn-gamma095*']
 cells:
   - name: random
     distribution:
