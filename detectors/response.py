@@ -155,6 +155,8 @@ class ResponseDetector(Detector):
         super().__init__(conf=0.0)
         self.world, self.table, self.min_visible = world, table, min_visible
         self.draws, self.frame_jitter = draws, frame_jitter
+        self._ranked: dict[int, list[float]] = {}  # a bin's scores sorted, by id of the table's list
+        self._quantile: tuple[int, float] | None = None  # (episode seed, its target's quantile)
 
     def _detect_batch(self, frames: list[np.ndarray]) -> list[Detections]:
         return [self._detect_current() for _ in frames]
@@ -172,9 +174,12 @@ class ResponseDetector(Detector):
         if self.draws == "independent":
             score = float(rng.choice(samples))
         else:
-            quantile = np.random.default_rng([spec.seed, 11]).uniform()  # the episode's target, once
-            q = float(np.clip(quantile + self.frame_jitter * rng.standard_normal(), 0.0, 1.0))
-            ranked = sorted(samples)
+            if self._quantile is None or self._quantile[0] != spec.seed:  # the episode's target, once
+                self._quantile = (spec.seed, np.random.default_rng([spec.seed, 11]).uniform())
+            q = float(np.clip(self._quantile[1] + self.frame_jitter * rng.standard_normal(), 0.0, 1.0))
+            if id(samples) not in self._ranked:
+                self._ranked[id(samples)] = sorted(samples)
+            ranked = self._ranked[id(samples)]
             score = float(ranked[int(round(q * (len(ranked) - 1)))])
         if score <= 0.0:
             return Detections()

@@ -426,12 +426,8 @@ def surrogate_eval_cmd(
     from harness.surrogate import evaluate_on_surrogate
     from harness.train import load_config
 
-    from detectors.response import DRAWS
-
     if suite is not None and config is not None:
         raise UserError("give --suite or --config, not both")
-    if draws not in DRAWS:
-        raise UserError(f"--draws {draws}: one of {', '.join(DRAWS)}")
     if suite is not None:
         from eval.suite import load_suite
 
