@@ -691,10 +691,10 @@ def main(argv: Optional[List[str]] = None) -> None:
         sys.exit(e.exit_code)
     except typer.Abort:
         sys.exit(1)
-    except Exception as e:  # click usage errors carry their own exit code
-        import click
-
-        if isinstance(e, click.ClickException):
+    except Exception as e:
+        # usage errors (an unknown command or option) carry their own message and exit code; typer 0.29
+        # raises those of the click it vendors (typer._click), not click's, so they are told by their shape
+        if callable(getattr(e, "show", None)) and isinstance(getattr(e, "exit_code", None), int):
             e.show()
             sys.exit(e.exit_code)
         raise

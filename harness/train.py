@@ -20,7 +20,8 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-__all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy", "SuccessInfo",
+__all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy",
+           "shipped_config_changes", "SuccessInfo",
            "learning_curve", "greedy_evaluations", "plot_learning_curve", "machine"]
 
 
@@ -624,3 +625,24 @@ def ship_policy(run_dir: Path, name: str, command: str, checkpoint: Optional[Pat
     card["policy_map"] = {k: v for k, v in action_map.items() if k != "png"}
     (dest / "card.json").write_text(json.dumps(card, indent=2))
     return dest
+
+
+# where a run was written and how often it saved or evaluated itself: not what it learned
+_BOOKKEEPING_KEYS = ("out", "checkpoint_every", "eval_every", "eval_episodes", "total_timesteps")
+
+
+def shipped_config_changes(shipped_config: Path, cfg: DQNConfig) -> list[str]:
+    """The training settings in which a shipped policy's ``config.yaml`` differs from ``cfg``.
+
+    A config edited after its policy shipped (``gamma`` in ``dqn.yaml``, which other configs
+    start from) leaves the shipped policy trained on the old settings: it needs training again.
+    Bookkeeping keys (``out``, checkpoint and evaluation cadence, the step budget, which the
+    caller compares with the steps trained) are left out; a key the shipped config lacks
+    (added to :class:`DQNConfig` since) is taken at its default.
+
+    :return: ``"key: shipped -> now"`` for each differing key, empty when the policy is current.
+    """
+    shipped = yaml.safe_load(Path(shipped_config).read_text()) or {}
+    now = yaml.safe_load(yaml.safe_dump(asdict(cfg), sort_keys=False))  # the form config.yaml is written in
+    return [f"{key}: {shipped[key]!r} -> {value!r}" for key, value in now.items()
+            if key not in _BOOKKEEPING_KEYS and key in shipped and shipped[key] != value]

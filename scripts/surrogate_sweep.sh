@@ -4,14 +4,14 @@
 # on the surrogate: on the confidence suite's scenes (the far road by day) and on the training scenes.
 # A diagnostic of the training setups, not a result: the policies are written to runs/surrogate/NAME
 # (SURROGATE_RUNS=DIR for another folder; a policy already there is played, not trained again).
-#   scripts/surrogate_sweep.sh [NAME ...]     (default: dqn dqn_gamma095 dqn_mix dqn_literal)
+#   scripts/surrogate_sweep.sh [NAME ...]     (default: dqn dqn_gamma0995 dqn_mix dqn_literal)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup.sh"
 cd "$ROOT"
 export LP_NUM_THREADS=1 OMP_NUM_THREADS=1
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=(dqn dqn_gamma095 dqn_mix dqn_literal)
+[ ${#names[@]} -gt 0 ] || names=(dqn dqn_gamma0995 dqn_mix dqn_literal)
 policies=()
 runs="${SURROGATE_RUNS:-runs/surrogate}"
 for name in "${names[@]}"; do

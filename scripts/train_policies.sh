@@ -3,8 +3,10 @@
 # budget (158,720 steps, two worker processes; about 2 h each on 2 CPU cores):
 #   dqn dqn_seed1 dqn_seed2 dqn_no_rthres dqn_no_rpos dqn_no_rcon dqn_day
 # or the names given as arguments. Resumable across machines:
-#   - a policy already shipped at its config's full budget, against the shipped detector weights, is
-#     skipped; one trained against other weights (stale: the in-loop detector was retrained) is trained again;
+#   - a policy already shipped at its config's full budget, against the shipped detector weights and
+#     with its config's settings, is skipped; one trained against other weights (stale: the in-loop
+#     detector was retrained) or with other settings (the config, or the one it starts from, was
+#     edited since: harness.train.shipped_config_changes) is trained again;
 #   - a run with checkpoints in runs/train/NAME resumes from the latest, unless they were trained
 #     against other detector weights (then the run is moved to runs/train/NAME.stale and starts afresh);
 #   - otherwise a stash committed in harness/train_checkpoints/NAME (scripts/stash_training.sh)
@@ -29,12 +31,15 @@ import json, sys
 from pathlib import Path
 from detectors.registry import detector_version
 from harness.policies import stale_policy
-from harness.train import load_config
+from harness.train import load_config, shipped_config_changes
 cfg, name, run, stash = load_config(sys.argv[1]), sys.argv[2], Path(sys.argv[3]), Path(sys.argv[4])
 now = detector_version(cfg.detector)
 card = Path("harness/shipped_policies") / name / "card.json"
+changes = shipped_config_changes(card.with_name("config.yaml"), cfg) if card.is_file() else []
+for change in changes:
+    print(f"[train] {name}: the shipped policy's config differs from {sys.argv[1]} ({change})", file=sys.stderr)
 shipped = (card.is_file() and json.loads(card.read_text())["num_timesteps"] >= cfg.total_timesteps
-           and stale_policy(name.replace("_", "-")) is None)
+           and stale_policy(name.replace("_", "-")) is None and not changes)
 def state(folder):
     if not list((folder / "checkpoints").glob("dqn_*_steps.zip")):
         return "none"

@@ -1,14 +1,14 @@
-# The shipped dqn against dqn-surrogate (attempt 9, gamma 0.95, trained on PTZSurrogate-v0; seeds 0-2, pooled
-# as 'dqn-surrogate (3 seeds)') on the attempts suite's scenes, paired by episode (results/ANALYSIS.md,
-# "Training on the surrogate") and the dqn-gamma095 seeds (the same gamma trained on PTZ-v0, seeds 0-2, pooled as
-# 'dqn-gamma095 (3 seeds)'). Every episode runs on PTZ-v0,
-# the rendered world with the real detectors.
+# Attempt 9 on the attempts suite's scenes, paired by episode (results/ANALYSIS.md, "Training on the
+# surrogate" and "Attempt 9"): the paper's gamma 0.995 (dqn-gamma0995, the comparison every difference is
+# taken against) beside the shipped dqn at gamma 0.95 (seeds 0-2, pooled as 'dqn (3 seeds)') and the same
+# gamma trained on PTZSurrogate-v0 (dqn-surrogate, seeds 0-2, pooled as 'dqn-surrogate (3 seeds)').
+# Every episode runs on PTZ-v0, the rendered world with the real detectors.
 name: attempts-surrogate
-description: dqn against the surrogate-trained dqn-surrogate seeds and servo/oracle on the attempts suite's scenes; R_total and success per scene
+description: gamma 0.995 (dqn-gamma0995) against the shipped dqn seeds (gamma 0.95) and the surrogate-trained dqn-surrogate seeds, with servo/oracle, on the attempts suite's scenes; R_total and success per scene
 table: attempts
 detectors: [yolov8n-onnx]
-policies: [dqn, 'dqn-surrogate*', 'dqn-gamma095*']
-primary_policy: dqn
+policies: [dqn-gamma0995, dqn, 'dqn-seed*', 'dqn-surrogate*']
+primary_policy: dqn-gamma0995
 baselines: [servo, oracle]
 cells:
   - {name: far, scenario: {route: far}, distribution: {hours: [8.0, 17.0], weathers: [clear, overcast]}}

@@ -2,9 +2,10 @@
 # "Attempts"): each variant is its own config and policy, evaluated on the same episodes.
 # Patterns expand to whichever variants are shipped. dqn-literal is the paper's hyperparameters
 # read literally (the shipped dqn before attempt 6); dqn-search is attempt 7 (PTZSearch-v0:
-# the extended observation plus the pan and tilt turned since the start); dqn-far and dqn-gamma095
-# are attempts 8 and 9 (the far road drawn three times as often; gamma 0.95), dqn-mix attempt 10
-# (half the training scenes drawn as the confidence suite draws its scenes). dqn-rthres075 and
+# the extended observation plus the pan and tilt turned since the start); dqn-far is attempt 8 (the far
+# road drawn three times as often), dqn-mix attempt 10 (half the training scenes drawn as the confidence
+# suite draws its scenes). Attempt 9 made gamma 0.95 dqn's own: dqn-gamma0995 keeps the paper's 0.995,
+# which the attempts before it trained with. dqn-rthres075 and
 # dqn-extended (attempts 2 and 4) trained against the YOLOv8n weights before decoys v2 and are
 # left out until retrained; their results are in results/ANALYSIS.md.
 name: attempts

@@ -1,11 +1,11 @@
-# Table 1's far-road scenes (the confidence suite) for the shipped dqn and the surrogate-trained dqn-surrogate
-# seeds (attempt 9; results/ANALYSIS.md, "Training on the surrogate") and the dqn-gamma095 seeds (attempt 9 trained on PTZ-v0),
-# every shipped detector, on PTZ-v0.
+# Table 1's far-road scenes (the confidence suite) for attempt 9 (results/ANALYSIS.md): the shipped dqn at
+# gamma 0.95 (seeds 0-2, pooled as 'dqn (3 seeds)', the row the table's goal is checked on), the paper's
+# gamma 0.995 (dqn-gamma0995) and the surrogate-trained dqn-surrogate seeds; every shipped detector, on PTZ-v0.
 name: confidence-surrogate
-description: Table 1's far-road scenes; each detector alone vs detector + dqn or the dqn-surrogate seeds
+description: Table 1's far-road scenes; each detector alone vs detector + the dqn seeds, dqn-gamma0995 or the dqn-surrogate seeds
 table: table1
 detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
-policies: [dqn, 'dqn-surrogate*', 'dqn-gamma095*']
+policies: [dqn, 'dqn-seed*', dqn-gamma0995, 'dqn-surrogate*']
 cells:
   - name: random
     distribution:

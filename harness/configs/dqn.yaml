@@ -12,9 +12,15 @@
 #   (train_freq 4, gradient_steps 1) gave one update per 8 transitions with two envs, and
 #   a policy that stopped improving at 15,000 steps (dqn_literal.yaml).
 # - the greedy policy is evaluated every 10,000 steps (5 episodes; eval/ in the run).
+# - gamma 0.95 instead of the paper's 0.995 (attempt 9, decided on 3 seeds): with 0.995 taking
+#   the right action one step later costs about 0.5% of the value, so at a far, centred car
+#   the actions differ by under 1% of Q and which one wins is noise; with 0.95 the same delay
+#   costs about 5%, and the horizon (about 20 actions) still spans the 20-action success
+#   streak. The paper's value is kept as dqn_gamma0995.yaml.
 total_timesteps: 158720
 seed: 0
 n_envs: 2
+gamma: 0.95
 detector: yolov8n-onnx
 detector_kwargs: {threads: 1}
 scenarios:

@@ -3,7 +3,8 @@
 # steps) instead of 0.1 from the start; the training frequency stays SB3's default
 # (train_freq 4, gradient_steps 1). With dqn_literal.yaml and dqn.yaml it separates the two
 # changes attempt 6 made at once. The greedy policy is evaluated every 10,000 steps.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 train_freq: 4
 gradient_steps: 1
 out: runs/train/dqn_explore

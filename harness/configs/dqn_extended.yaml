@@ -4,6 +4,7 @@
 # different zooms, and "nothing detected" is one point (0, 0, 0) whatever the camera did.
 # Same budget, seed and scenario distribution as dqn; DQNPolicy builds the same features
 # in every suite, so it is evaluated on the same PTZ-v0 episodes as the rest.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 env_id: PTZExtended-v0
 out: runs/train/dqn_extended

@@ -4,7 +4,8 @@
 # what the confidence suite starts from) in 2.7% of its transitions, median s_a 2.5, and its
 # Q-values there differ by under 1% between actions: the state Table 1 tests is one it hardly saw.
 # Same budget, seed, conditions and settings as dqn otherwise.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 scenarios:
   routes: [near, medium, far, far, far, drive]
 out: runs/train/dqn_far

@@ -5,7 +5,8 @@
 # fog 37% (harness training-scenes). If this does not zoom in on the far road either, the
 # failure is in the learning, not in what the replay buffer holds.
 # Same budget, seed and settings as dqn otherwise.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 scenarios:
   mix:
     - {prob: 0.5, routes: [far], hours: [7.0, 18.0], weathers: [clear, overcast, rain], aim_offset_frac: 0.5, decoy_prob: 0.0}

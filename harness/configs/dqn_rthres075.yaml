@@ -4,6 +4,7 @@
 # as much as zooming in; at 0.75 such a step earns 0, while a centred box at half of
 # a_e or more with confidence 0.45 or more still clears it. Same budget and seed as dqn; evaluated,
 # like every policy, under PTZ-v0's default reward (r_thres 0.6), so R_total compares.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 reward: {r_thres: 0.75}
 out: runs/train/dqn_rthres075

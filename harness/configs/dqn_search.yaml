@@ -9,7 +9,8 @@
 # target-lost scene does, so that searching is something it meets. Otherwise dqn.yaml:
 # same budget, seed, settings and scenario distribution. DQNPolicy builds the same features
 # in every suite, so it is evaluated on the same PTZ-v0 episodes as the rest.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 env_id: PTZSearch-v0
 scenarios:
   away_prob: 0.2

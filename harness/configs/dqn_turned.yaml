@@ -5,7 +5,8 @@
 # episode began) and drops the one-hot, to tell which of the two is to blame. Otherwise
 # attempt 7's settings: dqn.yaml's budget, seed and scenario distribution, and a fifth of the
 # training episodes aimed just past the target.
-base: dqn.yaml
+# Based on dqn_gamma0995.yaml (the paper's gamma 0.995, what dqn.yaml had when this was trained).
+base: dqn_gamma0995.yaml
 env_id: PTZTurned-v0
 scenarios:
   away_prob: 0.2

@@ -36,6 +36,11 @@ def test_unknown_policy_and_suite(capsys, tmp_path):
     _fails_with(capsys, ["run", "smokee", "--out", str(tmp_path / "r")], "unknown suite", "did you mean 'smoke'")
 
 
+def test_unknown_command_and_option(capsys):
+    _fails_with(capsys, ["suitez"], "No such command", "suitez")
+    _fails_with(capsys, ["run", "smoke", "--episodez", "3"], "No such option", "--episodez")
+
+
 def test_existing_run_folder_is_kept(capsys, tmp_path):
     run = tmp_path / "r"
     run.mkdir()

@@ -136,9 +136,11 @@ def test_every_shipped_config_loads_and_differs_from_dqn_only_where_it_says():
     from harness.train import load_config
 
     base = asdict(load_config("harness/configs/dqn.yaml"))
-    expected = {"dqn_seed1": {"seed"}, "dqn_seed2": {"seed"}, "dqn_day": {"scenarios"}, "dqn_far": {"scenarios"}, "dqn_gamma095": {"gamma"}, "dqn_gamma095_seed1": {"gamma", "seed"}, "dqn_gamma095_seed2": {"gamma", "seed"}, "dqn_mix": {"scenarios"}, "dqn_surrogate": {"gamma", "env_id", "eval_every"}, "dqn_rthres075": {"reward"},
-                "dqn_extended": {"env_id"}, "dqn_search": {"env_id", "scenarios"}, "dqn_turned": {"env_id", "scenarios"}, "dqn_explore": {"train_freq", "gradient_steps"},
-                "dqn_literal": {"exploration_initial_eps", "eval_every", "train_freq", "gradient_steps"},
+    # the attempts made before dqn.yaml took gamma 0.95 keep the paper's 0.995 (base: dqn_gamma0995.yaml)
+    expected = {"dqn_seed1": {"seed"}, "dqn_seed2": {"seed"}, "dqn_day": {"scenarios"}, "dqn_gamma0995": {"gamma"}, "dqn_surrogate": {"env_id", "eval_every"},
+                "dqn_far": {"gamma", "scenarios"}, "dqn_mix": {"gamma", "scenarios"}, "dqn_rthres075": {"gamma", "reward"},
+                "dqn_extended": {"gamma", "env_id"}, "dqn_search": {"gamma", "env_id", "scenarios"}, "dqn_turned": {"gamma", "env_id", "scenarios"}, "dqn_explore": {"gamma", "train_freq", "gradient_steps"},
+                "dqn_literal": {"gamma", "exploration_initial_eps", "eval_every", "train_freq", "gradient_steps"},
                 "dqn_no_rcon": {"reward"}, "dqn_no_rpos": {"reward"}, "dqn_no_rthres": {"reward"}}
     names = sorted(p.stem for p in Path("harness/configs").glob("*.yaml") if p.stem != "dqn")
     assert names == sorted(expected)  # a new config is added here with what it changes
@@ -146,6 +148,22 @@ def test_every_shipped_config_loads_and_differs_from_dqn_only_where_it_says():
         cfg = asdict(load_config(f"harness/configs/{name}.yaml"))
         assert {k for k in base if base[k] != cfg[k]} == expected[name] | {"out"}, name
         assert cfg["out"] == f"runs/train/{name}"
+
+
+def test_a_shipped_config_that_differs_from_its_yaml_is_reported_by_key(tmp_path):
+    import yaml
+    from dataclasses import asdict
+
+    from harness.train import shipped_config_changes
+
+    cfg = load_config("harness/configs/dqn_no_rpos.yaml")
+    shipped = tmp_path / "config.yaml"
+    written = asdict(cfg)
+    shipped.write_text(yaml.safe_dump({**written, "out": "elsewhere", "eval_every": 0}))
+    assert shipped_config_changes(shipped, cfg) == []  # bookkeeping keys do not count
+    del written["net_arch"]  # a key added to DQNConfig after the policy shipped: taken at its default
+    shipped.write_text(yaml.safe_dump({**written, "gamma": 0.995}))
+    assert shipped_config_changes(shipped, cfg) == ["gamma: 0.995 -> 0.95"]
 
 
 def test_evaluation_env_has_a_world_of_its_own():

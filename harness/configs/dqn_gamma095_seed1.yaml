@@ -1,4 +1,0 @@
-# Seed 1 of attempt 9 (dqn_gamma095.yaml, which is seed 0): gamma 0.95 is judged across seeds.
-base: dqn_gamma095.yaml
-seed: 1
-out: runs/train/dqn_gamma095_seed1
