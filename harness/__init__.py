@@ -1,7 +1,8 @@
 """The PTZ gymnasium env, COMPRF reward, training, baselines, logging and the CLI.
 
-``import harness`` registers ``PTZ-v0``, ``PTZExtended-v0`` and ``PTZRemote-v0``
-with gymnasium; ``gym.make("harness:PTZ-v0")`` does the same in one step.
+``import harness`` registers the envs of :data:`harness.registration.ENV_IDS` (``PTZ-v0``
+and its variants, ``PTZRemote-v0``, the surrogates) with gymnasium; ``gym.make("harness:PTZ-v0")``
+does the same in one step.
 """
 
 from .registration import ENV_IDS, register_envs

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-__all__ = ["register_envs", "ENV_IDS"]
+__all__ = ["register_envs", "ENV_IDS", "SURROGATE_ENV_IDS"]
 
 ENV_IDS = {
     "PTZ-v0": "harness.env:PTZEnv",
@@ -13,7 +13,11 @@ ENV_IDS = {
     "PTZTurned-v0": "harness.env:PTZTurnedEnv",
     "PTZRemote-v0": "harness.remote:PTZRemoteEnv",
     "PTZSurrogate-v0": "harness.surrogate:PTZSurrogateEnv",
+    "PTZSearchSurrogate-v0": "harness.surrogate:PTZSearchSurrogateEnv",
 }
+
+#: the envs whose detector is a stand-in drawing from a measured response table (no rendering)
+SURROGATE_ENV_IDS = ("PTZSurrogate-v0", "PTZSearchSurrogate-v0")
 
 
 def register_envs() -> None:

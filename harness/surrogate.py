@@ -20,10 +20,10 @@ from typing import Any, Optional
 from detectors.response import DRAWS, FRAME_JITTER, ResponseDetector, ResponseTable, response_table_path
 from scenes.geometry_world import GeometryWorld
 
-from .env import PTZEnv
+from .env import PTZEnv, PTZSearchEnv
 from .errors import UserError
 
-__all__ = ["PTZSurrogateEnv", "evaluate_on_surrogate"]
+__all__ = ["PTZSurrogateEnv", "PTZSearchSurrogateEnv", "evaluate_on_surrogate"]
 
 
 class PTZSurrogateEnv(PTZEnv):
@@ -51,6 +51,13 @@ class PTZSurrogateEnv(PTZEnv):
         super().__init__(detector=stand_in, reward=reward,
                          camera=camera, scenarios=scenarios, render_mode=render_mode, world=world)
         self.detector_name = detector
+
+
+class PTZSearchSurrogateEnv(PTZSearchEnv, PTZSurrogateEnv):
+    """``PTZSearch-v0``'s observation (the state plus the last action, zoom and how far the camera has
+    turned) on ``PTZSurrogate-v0``'s world and stand-in detector. Registered as ``PTZSearchSurrogate-v0``:
+    whether a policy that can tell where it has looked learns to find a lost target, in minutes.
+    Its policies run in every suite, as ``PTZSearch-v0``'s do."""
 
 
 def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: int = 50, seed: int = 0,

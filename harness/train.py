@@ -355,9 +355,12 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
 
 
 def _stand_in(cfg: "DQNConfig") -> dict | None:
-    """On ``PTZSurrogate-v0``: which response table the stand-in detector draws from (its file, the
-    command that measured it and a hash of its contents), so a policy names the table it learned on."""
-    if cfg.env_id != "PTZSurrogate-v0":
+    """On ``PTZSurrogate-v0`` (or ``PTZSearchSurrogate-v0``): which response table the stand-in detector
+    draws from (its file, the command that measured it and a hash of its contents), so a policy names
+    the table it learned on."""
+    from .registration import SURROGATE_ENV_IDS
+
+    if cfg.env_id not in SURROGATE_ENV_IDS:
         return None
     import hashlib
 

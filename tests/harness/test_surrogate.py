@@ -77,3 +77,33 @@ def test_a_dqn_trains_on_the_surrogate_through_harness_train(tmp_path):
 
     table = Path(cfg.env_kwargs["response"])  # the policy names the table its stand-in drew from
     assert record["segments"][0]["stand_in"]["sha256"] == hashlib.sha256(table.read_bytes()).hexdigest()[:12]
+
+
+def test_the_search_surrogate_observes_what_ptz_search_observes_and_its_policy_plays_on_ptz_surrogate(tmp_path):
+    import gymnasium as gym
+
+    from harness.env import search_observation
+    from harness.policies import DQNPolicy
+    from harness.train import load_config, train
+
+    search = gym.make("PTZSearchSurrogate-v0", response=_table(tmp_path)).unwrapped
+    plain = gym.make("PTZSurrogate-v0", response=_table(tmp_path)).unwrapped
+    assert search.observation_space.shape == gym.make("PTZSearch-v0").observation_space.shape
+    obs_s, _ = search.reset(seed=5)
+    obs_p, info = plain.reset(seed=5)
+    assert np.allclose(obs_s, search_observation(obs_p, info, None))
+    for a in [0, 0, 4, 2]:  # the same world and detector draws: the extra features are PTZ-v0's obs and info
+        obs_s = search.step(a)[0]
+        obs_p, _, _, _, info = plain.step(a)
+        assert np.allclose(obs_s, search_observation(obs_p, info, a))
+    assert obs_s[-2] != 0  # it has panned, and says so
+
+    cfg = load_config(None, ["total_timesteps=200", "learning_starts=50", "batch_size=32", "checkpoint_every=200",
+                             "eval_every=0", f"out={tmp_path / 'run'}", "env_id=PTZSearchSurrogate-v0"])
+    cfg = replace(cfg, env_kwargs={"response": str(_table(tmp_path))})
+    path = train(cfg, progress=False)
+    assert json.loads((path.parent / "training.json").read_text())["segments"][0]["stand_in"]
+    agent = DQNPolicy(path)  # builds the search features from PTZ-v0's observation and info
+    obs, info = plain.reset(seed=1)
+    agent.reset(1)
+    assert agent.act(obs, info) in range(7)
