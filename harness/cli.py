@@ -415,6 +415,7 @@ def training_scenes_cmd(
 def surrogate_eval_cmd(
     policies: list[str] = typer.Argument(..., help="policies as the suites name them (dqn, servo, oracle, dqn:PATH, ...)"),
     suite: Optional[str] = typer.Option(None, help="draw the scenes as this suite's first cell draws them (e.g. confidence)"),
+    cell: Optional[str] = typer.Option(None, help="with --suite: draw them as this cell does instead (e.g. 'target lost')"),
     config: Optional[Path] = typer.Option(None, help="draw the scenes as this training config does (default: harness/configs/dqn.yaml)"),
     episodes: int = typer.Option(50, min=1),
     seed: int = typer.Option(0, min=0),
@@ -428,14 +429,27 @@ def surrogate_eval_cmd(
 
     if suite is not None and config is not None:
         raise UserError("give --suite or --config, not both")
+    if cell is not None and suite is None:
+        raise UserError("--cell names a cell of the suite given with --suite")
     if suite is not None:
         from eval.suite import load_suite
 
-        cell = load_suite(suite).cells[0]
-        if cell.scenario or cell.cycle:
-            raise UserError(f"--suite {suite}: its first cell ({cell.name}) fixes or cycles scenario fields; "
+        cells = {c.name: c for c in load_suite(suite).cells}
+        if cell is not None and cell not in cells:
+            import difflib
+
+            close = difflib.get_close_matches(cell, list(cells), n=1)
+            raise UserError(f"--cell {cell!r}: suite {suite} has no such cell"
+                            + (f" (did you mean {close[0]!r}?)" if close else f"; its cells: {', '.join(cells)}"))
+        chosen = cells[cell] if cell is not None else next(iter(cells.values()))
+        if chosen.aim == "decoy":
+            raise UserError(f"--suite {suite}: cell {chosen.name!r} starts on a decoy, and the surrogate has no decoys")
+        if chosen.scenario or chosen.cycle:
+            raise UserError(f"--suite {suite}: cell {chosen.name!r} fixes or cycles scenario fields; "
                             "only a cell drawn from a distribution alone can be replayed here")
-        scenarios, where = dict(cell.distribution), f"suite {suite}, cell {cell.name}"
+        scenarios, where = dict(chosen.distribution), f"suite {suite}, cell {chosen.name}"
+        if chosen.aim == "away":  # the camera starts aimed just past the target, as the suite's cell does
+            scenarios["away_prob"] = 1.0
     else:
         config = config or Path("harness/configs/dqn.yaml")
         try:

@@ -118,6 +118,10 @@ def test_surrogate_commands_name_what_is_wrong(capsys, tmp_path):
     _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "confidence", "--config", "harness/configs/dqn.yaml"], "not both")
     _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "confidense"], "unknown suite", "did you mean 'confidence'")
     _fails_with(capsys, ["surrogate-eval", "servo", "--config", str(tmp_path / "none.yaml")], "none.yaml")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--cell", "far"], "--cell", "--suite")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "attempts", "--cell", "target los"], "no such cell", "did you mean 'target lost'")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "attempts", "--cell", "drive"], "'drive'", "fixes or cycles")
+    _fails_with(capsys, ["surrogate-eval", "servo", "--suite", "false-target"], "decoy")
     _fails_with(capsys, ["surrogate-eval", "servo", "--detector", "ssdlite-onnx", "--episodes", "1"],
                 "harness detectors response --detector ssdlite-onnx")
     out = tmp_path / "table.json"
