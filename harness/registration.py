@@ -17,7 +17,7 @@ ENV_IDS = {
 }
 
 #: the envs whose detector is a stand-in drawing from a measured response table (no rendering)
-SURROGATE_ENV_IDS = ("PTZSurrogate-v0", "PTZSearchSurrogate-v0")
+SURROGATE_ENV_IDS = tuple(env_id for env_id, entry in ENV_IDS.items() if entry.startswith("harness.surrogate:"))
 
 
 def register_envs() -> None:

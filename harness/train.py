@@ -640,8 +640,8 @@ def shipped_config_changes(shipped_config: Path, cfg: DQNConfig) -> list[str]:
     A config edited after its policy shipped (``gamma`` in ``dqn.yaml``, which other configs
     start from) leaves the shipped policy trained on the old settings: it needs training again.
     Bookkeeping keys (``out``, checkpoint and evaluation cadence, the step budget, which the
-    caller compares with the steps trained) are left out; a key the shipped config lacks
-    (added to :class:`DQNConfig` since) is taken at its default.
+    caller compares with the steps trained) are left out, and so is a key the shipped config
+    lacks (added to :class:`DQNConfig` after the policy shipped, so it trained at the default).
 
     :return: ``"key: shipped -> now"`` for each differing key, empty when the policy is current.
     """
