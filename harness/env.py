@@ -23,7 +23,7 @@ from scenes.spec import CameraSpec, ScenarioSpec, random_scenario
 from .reward import RewardConfig, comprf, completion_bonus
 
 __all__ = ["ScenarioDistribution", "PTZEnv", "PTZExtendedEnv", "extended_observation", "EXTENDED_OBS_DIM", "PTZSearchEnv",
-           "PTZTurnedEnv", "turned_observation", "TURNED_OBS_DIM",
+           "PTZTurnedEnv", "turned_observation", "TURNED_OBS_DIM", "PTZSeekEnv", "seek_observation", "SEEK_OBS_DIM",
            "search_observation", "SEARCH_OBS_DIM", "observation_builder", "shared_world",
            "state_from_detections", "ACTION_NAMES"]
 
@@ -222,6 +222,7 @@ class PTZEnv(gym.Env):
         self.steps = 0
         self.streak = 0
         self.total_reward = 0.0
+        self.steps_undetected = 0
         self.frame = self.world.initialize(spec)
         self._world_state = self.world.snapshot()
         ptz = self.world.ptz.state
@@ -270,6 +271,9 @@ class PTZEnv(gym.Env):
         h, w = frame.rgb.shape[:2]
         self.detections = self.detector.detect(frame.rgb)
         state, conf, detected, box = state_from_detections(self.detections, w, h, self.reward_cfg.G)
+        # observations in a row, this one included, with nothing detected (0 when something is): what a
+        # policy needs to tell "just lost it" from "swept and found nothing" (PTZSeek-v0)
+        self.steps_undetected = 0 if detected else self.steps_undetected + 1
         target = frame.target
         ptz = self.world.ptz.state
         info = {
@@ -283,6 +287,7 @@ class PTZEnv(gym.Env):
             "zoom": ptz.zoom,
             "zoom_frac": self._zoom_frac(),
             **self._turned(),
+            "steps_undetected": self.steps_undetected,
             "time_s": frame.time_s,
             "gt_box": None if target is None else np.asarray(target.box, np.float32),
             "gt_visible": 0.0 if target is None else target.visible_fraction,
@@ -440,8 +445,53 @@ class PTZTurnedEnv(PTZEnv):
         return turned_observation(super()._obs(state, action), {"zoom_frac": self._zoom_frac(), **self._turned()})
 
 
+#: length of ``PTZSeek-v0``'s observation: ``PTZSearch-v0``'s plus the steps since the target was last detected
+SEEK_OBS_DIM = SEARCH_OBS_DIM + 1
+#: the steps since the target was last detected are divided by this and clipped to 1: an eighth of an episode
+SEEK_SCALE_STEPS = 32.0
+
+
+def seek_observation(obs: np.ndarray, info: dict, last_action: Optional[int]) -> np.ndarray:
+    """``PTZSeek-v0``'s observation: :func:`search_observation` plus ``min(steps undetected / 32, 1)``.
+
+    :param obs: the 3-d ``PTZ-v0`` observation.
+    :param info: the env's info for that observation (``zoom_frac``, ``pan_from_start``, ``tilt_from_start``,
+        ``steps_undetected``: observations in a row, this one included, with nothing detected).
+    :param last_action: the action that led here; ``None`` right after ``reset``.
+    """
+    waited = min(info["steps_undetected"] / SEEK_SCALE_STEPS, 1.0)
+    return np.concatenate([search_observation(obs, info, last_action), [waited]]).astype(np.float32)
+
+
+class PTZSeekEnv(PTZEnv):
+    """``PTZSearch-v0`` plus how long nothing has been detected: a state that keeps changing while it searches.
+
+    Registered as ``PTZSeek-v0``. With ``PTZSearch-v0``'s observation a policy that has swept
+    one way and found nothing sees the same state on every step from then on (its last action
+    and how far it turned stop changing), so it idles there and never turns back for a target
+    on the other side (attempt 11, ``results/ANALYSIS.md``). The steps since the target was last
+    detected (over :data:`SEEK_SCALE_STEPS`, clipped to 1) make "swept and found nothing" a state
+    of its own. :class:`harness.policies.DQNPolicy` builds the same features from ``PTZ-v0``'s
+    observation and info (``info["steps_undetected"]``).
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        base, n = self.observation_space, len(PTZCommand)
+        self.observation_space = spaces.Box(
+            low=np.concatenate([base.low, np.zeros(2 + n, np.float32), -np.ones(2, np.float32), [0.0]]).astype(np.float32),
+            high=np.concatenate([base.high, np.ones(2 + n, np.float32), np.ones(2, np.float32), [1.0]]).astype(np.float32),
+            dtype=np.float32,
+        )
+
+    def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
+        info = {"zoom_frac": self._zoom_frac(), **self._turned(), "steps_undetected": self.steps_undetected}
+        return seek_observation(super()._obs(state, action), info, action)
+
+
 def observation_builder(dim: int):
     """The function ``(obs, info, last_action) -> observation`` that rebuilds, from ``PTZ-v0``'s
     observation and info, the observation of the env whose observation is ``dim`` long; None for ``PTZ-v0``'s own."""
     return {EXTENDED_OBS_DIM: lambda obs, info, last: extended_observation(obs, info["zoom_frac"], last),
-            SEARCH_OBS_DIM: search_observation, TURNED_OBS_DIM: turned_observation}.get(dim)
+            SEARCH_OBS_DIM: search_observation, TURNED_OBS_DIM: turned_observation,
+            SEEK_OBS_DIM: seek_observation}.get(dim)

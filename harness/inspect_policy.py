@@ -21,9 +21,9 @@ def q_values(model, states: np.ndarray) -> np.ndarray:
     """The Q-network's values, one row of 7 per row of ``states``.
 
     :param model: an SB3 DQN.
-    :param states: rows of ``[s_x, s_y, s_a]``; for a policy trained on ``PTZExtended-v0`` or
-        ``PTZSearch-v0`` they are extended as on the first step of an episode (widest zoom, no
-        last action, not yet turned).
+    :param states: rows of ``[s_x, s_y, s_a]``; for a policy trained on an extended observation
+        (``PTZExtended-v0``, ``PTZSearch-v0``, ``PTZSeek-v0``, ...) they are extended as on the first
+        step of an episode (widest zoom, no last action, not yet turned, not yet searching).
     """
     import torch
 
@@ -31,7 +31,7 @@ def q_values(model, states: np.ndarray) -> np.ndarray:
     build = observation_builder(model.observation_space.shape[0])
     if build is not None and states.shape[1] == 3:
         first = {"zoom_frac": 0.0, "pan_from_start": 0.0, "tilt_from_start": 0.0}
-        states = np.stack([build(s, first, None) for s in states])
+        states = np.stack([build(s, {**first, "steps_undetected": int(s[2] <= 0)}, None) for s in states])
     with torch.no_grad():
         return model.q_net(torch.as_tensor(states)).cpu().numpy()
 

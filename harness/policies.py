@@ -234,8 +234,8 @@ class OraclePolicy(ServoPolicy):
 class DQNPolicy:
     """A trained SB3 DQN, acting greedily.
 
-    A policy trained on ``PTZExtended-v0`` or ``PTZSearch-v0`` (told apart by the length of its
-    observation: :data:`harness.env.EXTENDED_OBS_DIM`, :data:`harness.env.SEARCH_OBS_DIM`) is
+    A policy trained on an extended observation (``PTZExtended-v0``, ``PTZSearch-v0``,
+    ``PTZTurned-v0``, ``PTZSeek-v0``: told apart by its length, :func:`harness.env.observation_builder`) is
     given the same features, built from ``PTZ-v0``'s observation, its info and the action it
     took last, so every suite runs it on the same ``PTZ-v0`` episodes as the rest.
 

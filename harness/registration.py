@@ -11,9 +11,11 @@ ENV_IDS = {
     "PTZExtended-v0": "harness.env:PTZExtendedEnv",
     "PTZSearch-v0": "harness.env:PTZSearchEnv",
     "PTZTurned-v0": "harness.env:PTZTurnedEnv",
+    "PTZSeek-v0": "harness.env:PTZSeekEnv",
     "PTZRemote-v0": "harness.remote:PTZRemoteEnv",
     "PTZSurrogate-v0": "harness.surrogate:PTZSurrogateEnv",
     "PTZSearchSurrogate-v0": "harness.surrogate:PTZSearchSurrogateEnv",
+    "PTZSeekSurrogate-v0": "harness.surrogate:PTZSeekSurrogateEnv",
 }
 
 #: the envs whose detector is a stand-in drawing from a measured response table (no rendering)

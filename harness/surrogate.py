@@ -20,10 +20,10 @@ from typing import Any, Optional
 from detectors.response import DRAWS, FRAME_JITTER, ResponseDetector, ResponseTable, response_table_path
 from scenes.geometry_world import GeometryWorld
 
-from .env import PTZEnv, PTZSearchEnv
+from .env import PTZEnv, PTZSearchEnv, PTZSeekEnv
 from .errors import UserError
 
-__all__ = ["PTZSurrogateEnv", "PTZSearchSurrogateEnv", "evaluate_on_surrogate"]
+__all__ = ["PTZSurrogateEnv", "PTZSearchSurrogateEnv", "PTZSeekSurrogateEnv", "evaluate_on_surrogate"]
 
 
 class PTZSurrogateEnv(PTZEnv):
@@ -58,6 +58,12 @@ class PTZSearchSurrogateEnv(PTZSearchEnv, PTZSurrogateEnv):
     turned) on ``PTZSurrogate-v0``'s world and stand-in detector. Registered as ``PTZSearchSurrogate-v0``:
     whether a policy that can tell where it has looked learns to find a lost target, in minutes.
     Its policies run in every suite, as ``PTZSearch-v0``'s do."""
+
+
+class PTZSeekSurrogateEnv(PTZSeekEnv, PTZSurrogateEnv):
+    """``PTZSeek-v0``'s observation (the search observation plus the steps since the target was last
+    detected) on ``PTZSurrogate-v0``'s world and stand-in detector. Registered as ``PTZSeekSurrogate-v0``.
+    Its policies run in every suite, as ``PTZSeek-v0``'s do."""
 
 
 def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: int = 50, seed: int = 0,

@@ -101,7 +101,7 @@ def test_nothing_detected_state_is_zero():
 
 
 def test_extended_variants_are_opt_in():
-    for env_id, dim in (("PTZExtended-v0", 12), ("PTZSearch-v0", 14), ("PTZTurned-v0", 7)):
+    for env_id, dim in (("PTZExtended-v0", 12), ("PTZSearch-v0", 14), ("PTZTurned-v0", 7), ("PTZSeek-v0", 15)):
         e = gym.make(env_id)
         obs, info = e.reset(seed=0)
         assert obs.shape == (dim,) and e.observation_space.contains(obs)

@@ -107,3 +107,37 @@ def test_the_search_surrogate_observes_what_ptz_search_observes_and_its_policy_p
     obs, info = plain.reset(seed=1)
     agent.reset(1)
     assert agent.act(obs, info) in range(7)
+
+
+def test_the_seek_observation_counts_the_steps_since_the_target_was_last_detected(tmp_path):
+    import gymnasium as gym
+
+    from harness.env import SEEK_SCALE_STEPS, seek_observation
+    from harness.policies import DQNPolicy
+    from harness.train import load_config, train
+
+    away = {"routes": ("near",), "weathers": ("clear",), "hours": (12.0, 12.0), "speed_levels": (1,), "away_prob": 1.0}
+    seek = gym.make("PTZSeekSurrogate-v0", response=_table(tmp_path), scenarios=away).unwrapped
+    plain = gym.make("PTZSurrogate-v0", response=_table(tmp_path), scenarios=away).unwrapped
+    obs_s, _ = seek.reset(seed=2)
+    obs_p, info = plain.reset(seed=2)
+    assert not info["detected"] and info["steps_undetected"] == 1  # aimed past the target: lost from the first frame
+    waited = []
+    for a in [6] * 6:  # stay: the view hardly changes, the wait does
+        obs_s = seek.step(a)[0]
+        obs_p, _, _, _, info = plain.step(a)
+        assert np.allclose(obs_s, seek_observation(obs_p, info, a))
+        waited.append(obs_s[-1])
+    assert np.allclose(waited, np.arange(2, 8) / SEEK_SCALE_STEPS)  # a state of its own on every step
+    assert seek_observation(obs_p, {**info, "steps_undetected": 10_000}, 6)[-1] == 1.0  # clipped
+
+    seen = gym.make("PTZSurrogate-v0", response=_table(tmp_path), scenarios={**away, "away_prob": 0.0}).unwrapped
+    assert seen.reset(seed=2)[1]["steps_undetected"] == 0  # something detected: no wait
+
+    cfg = load_config(None, ["total_timesteps=200", "learning_starts=50", "batch_size=32", "checkpoint_every=200",
+                             "eval_every=0", f"out={tmp_path / 'run'}", "env_id=PTZSeekSurrogate-v0"])
+    cfg = replace(cfg, env_kwargs={"response": str(_table(tmp_path))})
+    agent = DQNPolicy(train(cfg, progress=False))  # rebuilds the wait from PTZ-v0's info
+    obs, info = plain.reset(seed=1)
+    agent.reset(1)
+    assert agent._features is seek_observation and agent.act(obs, info) in range(7)
