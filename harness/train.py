@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-__all__ = ["DQNConfig", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy",
+__all__ = ["DQNConfig", "GiveUpAfter", "load_config", "check_fields", "train", "latest_checkpoint", "ship_policy",
            "shipped_config_changes", "SuccessInfo",
            "learning_curve", "greedy_evaluations", "plot_learning_curve", "machine"]
 
@@ -66,6 +66,10 @@ class DQNConfig:
     """RewardConfig overrides, e.g. {use_pos: false} for an ablation"""
     scenarios: dict[str, Any] = field(default_factory=dict)
     """ScenarioDistribution overrides"""
+    give_up_after: Optional[int] = None
+    """cut a training episode short (truncated, ``end_reason`` "gave_up") after this many observations in a
+    row with nothing detected, so that long futile waits do not fill the replay buffer (None: never; the
+    greedy evaluation during training and the suites always play up to 256 actions)"""
     checkpoint_every: int = 10_000
     """steps between checkpoints (model + replay buffer)"""
     eval_every: int = 10_000
@@ -86,6 +90,8 @@ class DQNConfig:
             raise ValueError(f"exploration_eps: must be in [0, 1], got {self.exploration_eps}")
         if self.exploration_initial_eps is not None and not 0 <= self.exploration_initial_eps <= 1:
             raise ValueError(f"exploration_initial_eps: must be in [0, 1] or null, got {self.exploration_initial_eps}")
+        if self.give_up_after is not None and self.give_up_after < 1:
+            raise ValueError(f"give_up_after: must be at least 1 or null, got {self.give_up_after}")
         if not 0 < self.exploration_fraction <= 1:
             raise ValueError(f"exploration_fraction: must be in (0, 1], got {self.exploration_fraction}")
         # the nested overrides are checked now, not as a TypeError deep inside the first env
@@ -202,6 +208,28 @@ class SuccessInfo(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+class GiveUpAfter(gym.Wrapper):
+    """Truncates an episode once ``info["steps_undetected"]`` reaches ``steps`` (``end_reason`` "gave_up").
+
+    A truncation, not a termination: SB3's replay buffer still bootstraps the last step's value
+    (``TimeLimit.truncated``), so giving up costs the policy nothing it would not have lost anyway;
+    it only stops a scene where nothing can be seen from filling the buffer with waits.
+
+    :param steps: observations in a row with nothing detected after which the episode is cut.
+    """
+
+    def __init__(self, env: gym.Env, steps: int):
+        super().__init__(env)
+        self.steps = steps
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if not (terminated or truncated) and info["steps_undetected"] >= self.steps:
+            truncated = True
+            info["end_reason"] = "gave_up"
+        return obs, reward, terminated, truncated, info
+
+
 def segment_seed(seed: int, start_step: int) -> int:
     """The base seed of the envs of a training segment starting at ``start_step`` (env ``i`` gets ``base + i``).
 
@@ -212,7 +240,8 @@ def segment_seed(seed: int, start_step: int) -> int:
     return seed if start_step == 0 else seed + 100_000 + start_step
 
 
-def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir: Path | None = None, start_step: int = 0):
+def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir: Path | None = None, start_step: int = 0,
+                 training: bool = False):
     def make():
         from stable_baselines3.common.monitor import Monitor
 
@@ -225,6 +254,8 @@ def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir
             extra["world"] = World()
         env = gym.make(cfg.env_id, detector=cfg.detector, reward=cfg.reward, scenarios=cfg.scenarios,
                        detector_kwargs=cfg.detector_kwargs, **cfg.env_kwargs, **extra)
+        if training and cfg.give_up_after is not None:
+            env = GiveUpAfter(env, cfg.give_up_after)
         env = SuccessInfo(env)
         # one CSV per worker and run segment (episode return, length, wall time, end reason), the learning
         # curve's source: a resumed run starts new files named by the step it resumes from, so none is overwritten
@@ -240,16 +271,17 @@ def _make_env_fn(cfg: DQNConfig, rank: int, own_world: bool = False, monitor_dir
 
 
 def make_vec_env(cfg: DQNConfig, offset: int = 0, own_world: bool = False, monitor_dir: Path | None = None,
-                 start_step: int = 0):
+                 start_step: int = 0, training: bool = False):
     """``cfg.n_envs`` envs: in this process for one, in worker processes for more.
 
     :param own_world: give each env its own SAPIEN world instead of the process's shared one.
     :param monitor_dir: where each env writes its per-episode Monitor CSV (none: not written).
     :param start_step: the training step the envs start at (a resumed run's checkpoint), in the CSVs' names.
+    :param training: the envs the policy learns from (``cfg.give_up_after`` applies to these only).
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [_make_env_fn(cfg, offset + i, own_world, monitor_dir, start_step) for i in range(cfg.n_envs)]
+    fns = [_make_env_fn(cfg, offset + i, own_world, monitor_dir, start_step, training) for i in range(cfg.n_envs)]
     if cfg.n_envs == 1:
         return DummyVecEnv(fns)
     return SubprocVecEnv(fns, start_method="forkserver")
@@ -271,7 +303,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         raise FileNotFoundError(f"--resume: no checkpoint in {run / 'checkpoints'}")
     start = _checkpoint_steps(ckpt) if ckpt is not None else 0
     env_seed = segment_seed(cfg.seed, start)
-    env = make_vec_env(cfg, monitor_dir=run / "monitor", start_step=start)
+    env = make_vec_env(cfg, monitor_dir=run / "monitor", start_step=start, training=True)
     if ckpt is not None:
         try:
             model = DQN.load(str(ckpt), env=env, device="cpu")

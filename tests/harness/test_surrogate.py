@@ -141,3 +141,31 @@ def test_the_seek_observation_counts_the_steps_since_the_target_was_last_detecte
     obs, info = plain.reset(seed=1)
     agent.reset(1)
     assert agent._features is seek_observation and agent.act(obs, info) in range(7)
+
+
+def test_a_training_episode_can_give_up_after_a_run_of_steps_with_nothing_detected(tmp_path):
+    import gymnasium as gym
+
+    from harness.train import DQNConfig, GiveUpAfter, make_vec_env
+
+    away = {"routes": ("near",), "weathers": ("clear",), "hours": (12.0, 12.0), "speed_levels": (1,), "away_prob": 1.0}
+    env = GiveUpAfter(gym.make("PTZSurrogate-v0", response=_table(tmp_path), scenarios=away), steps=5)
+    _, info = env.reset(seed=2)
+    assert info["steps_undetected"] == 1
+    ends = [env.step(6)[2:4] for _ in range(4)]  # stay: observations 2..5 with nothing detected
+    assert ends[:3] == [(False, False)] * 3 and ends[3] == (False, True)  # truncated, not terminated
+    assert env.unwrapped.steps == 4
+    with pytest.raises(ValueError, match="give_up_after"):
+        DQNConfig(give_up_after=0)
+
+    # only the envs the policy learns from give up; an evaluation env plays on
+    cfg = DQNConfig(env_id="PTZSurrogate-v0", env_kwargs={"response": str(_table(tmp_path))}, scenarios=away, give_up_after=3)
+    for training, steps in ((True, 2), (False, 8)):
+        venv = make_vec_env(cfg, training=training)
+        venv.reset()
+        for step in range(1, 9):
+            done = venv.step([6])[2][0]
+            if done:
+                break
+        assert step == steps and (venv.buf_infos[0].get("end_reason") == "gave_up") == training
+        venv.close()
