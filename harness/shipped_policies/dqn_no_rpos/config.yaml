@@ -2,7 +2,7 @@ total_timesteps: 158720
 learning_rate: 0.001
 buffer_size: 20000
 batch_size: 256
-gamma: 0.995
+gamma: 0.95
 target_update_interval: 100
 exploration_eps: 0.1
 exploration_initial_eps: 1.0
@@ -19,6 +19,7 @@ detector: yolov8n-onnx
 detector_kwargs:
   threads: 1
 env_id: PTZ-v0
+env_kwargs: {}
 reward:
   use_pos: false
 scenarios:
