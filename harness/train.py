@@ -46,6 +46,10 @@ class DQNConfig:
     (None: ``exploration_eps`` from the start; the paper gives no schedule)"""
     exploration_fraction: float = 0.1
     """share of ``total_timesteps`` over which epsilon falls from ``exploration_initial_eps``"""
+    exploration_repeat: Optional[float] = None
+    """ez-greedy: an exploratory action is held for n steps, n drawn from a zeta distribution with this
+    exponent (Dabney et al. 2021 use 2), at most 32 (:class:`harness.exploration.TemporallyExtendedDQN`);
+    None: one step, plain epsilon-greedy (the paper's)"""
     learning_starts: int = 1000
     train_freq: int = 4
     gradient_steps: int = 1
@@ -92,6 +96,8 @@ class DQNConfig:
             raise ValueError(f"exploration_initial_eps: must be in [0, 1] or null, got {self.exploration_initial_eps}")
         if self.give_up_after is not None and self.give_up_after < 1:
             raise ValueError(f"give_up_after: must be at least 1 or null, got {self.give_up_after}")
+        if self.exploration_repeat is not None and not self.exploration_repeat > 1:
+            raise ValueError(f"exploration_repeat: the zeta exponent must be above 1 or null, got {self.exploration_repeat}")
         if not 0 < self.exploration_fraction <= 1:
             raise ValueError(f"exploration_fraction: must be in (0, 1], got {self.exploration_fraction}")
         # the nested overrides are checked now, not as a TypeError deep inside the first env
@@ -304,9 +310,14 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
     start = _checkpoint_steps(ckpt) if ckpt is not None else 0
     env_seed = segment_seed(cfg.seed, start)
     env = make_vec_env(cfg, monitor_dir=run / "monitor", start_step=start, training=True)
+    algo, algo_kwargs = DQN, {}
+    if cfg.exploration_repeat is not None:
+        from .exploration import TemporallyExtendedDQN
+
+        algo, algo_kwargs = TemporallyExtendedDQN, {"exploration_repeat": cfg.exploration_repeat}
     if ckpt is not None:
         try:
-            model = DQN.load(str(ckpt), env=env, device="cpu")
+            model = algo.load(str(ckpt), env=env, device="cpu")
         except Exception as e:  # noqa: BLE001
             env.close()
             raise ValueError(f"could not load checkpoint {ckpt}: {e}") from e
@@ -322,7 +333,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
         # DQN.load re-seeds everything (the envs' next reset included) with the first segment's seed
         model.set_random_seed(env_seed)
     else:
-        model = DQN(
+        model = algo(
             "MlpPolicy",
             env,
             learning_rate=cfg.learning_rate,
@@ -342,6 +353,7 @@ def train(cfg: DQNConfig, resume: bool = False, progress: bool = True) -> Path:
             seed=cfg.seed,
             device="cpu",
             verbose=0,
+            **algo_kwargs,
         )
         remaining = cfg.total_timesteps
     (run / "config.yaml").write_text(yaml.safe_dump(asdict(cfg), sort_keys=False))

@@ -169,3 +169,18 @@ def test_a_training_episode_can_give_up_after_a_run_of_steps_with_nothing_detect
                 break
         assert step == steps and (venv.buf_infos[0].get("end_reason") == "gave_up") == training
         venv.close()
+
+
+def test_a_training_with_ez_greedy_exploration_resumes_with_it(tmp_path):
+    from harness.exploration import TemporallyExtendedDQN
+    from harness.policies import DQNPolicy
+    from harness.train import load_config, train
+
+    over = ["total_timesteps=200", "learning_starts=50", "batch_size=32", "checkpoint_every=100", "eval_every=0",
+            f"out={tmp_path / 'run'}", "env_id=PTZSurrogate-v0", "exploration_repeat=3"]
+    cfg = replace(load_config(None, over), env_kwargs={"response": str(_table(tmp_path))})
+    train(cfg, progress=False)
+    path = train(replace(cfg, total_timesteps=300), resume=True, progress=False)
+    again = TemporallyExtendedDQN.load(path, device="cpu")
+    assert again.num_timesteps == 300 and again.exploration_repeat == 3.0  # not the default: resumed as ez-greedy
+    assert DQNPolicy(path).act(np.zeros(3, np.float32), {}) in range(7)  # plays as any DQN does

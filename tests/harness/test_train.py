@@ -245,3 +245,40 @@ def test_ship_policy_copies_the_policy_its_curve_and_card(tmp_path, monkeypatch)
 
     assert card["detector_versions"] == [detector_version(cfg.detector)] and len(card["detector_versions"][0]) == 12
     assert card["policy_map"]["nothing detected"] in ("right", "left", "up", "down", "zoom_in", "zoom_out", "stay")
+
+
+def test_ez_greedy_holds_each_exploratory_action_and_plays_greedy_as_dqn_does(tmp_path):
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from harness.exploration import TemporallyExtendedDQN
+
+    env = DummyVecEnv([lambda: gym.make("CartPole-v1")] * 2)
+    model = TemporallyExtendedDQN("MlpPolicy", env, exploration_initial_eps=1.0, exploration_final_eps=1.0,
+                                  learning_starts=0, seed=3, device="cpu")
+    model.exploration_rate = 1.0  # explore at every step that is not holding an action already
+    obs = np.zeros((2, 4), np.float32)
+    runs, holds = [], [[], []]
+    for _ in range(400):
+        model.predict(obs)
+        for i in range(2):
+            holds[i].append(int(model._hold_left[i]))
+    for seq in holds:  # a hold counts down to 0, then a new one is drawn
+        starts = [t for t in range(1, len(seq)) if seq[t] >= seq[t - 1]]
+        runs += [seq[t] + 1 for t in starts]
+    assert max(runs) <= 32 and max(runs) > 4 and 1 in runs  # zeta(2): mostly 1, now and then long
+    assert len(set(runs)) > 3
+
+    model.exploration_rate = 0.0
+    greedy = model.predict(obs, deterministic=True)[0]
+    assert np.array_equal(greedy, model.policy.predict(obs, deterministic=True)[0])
+    model.save(tmp_path / "m.zip")
+    assert np.array_equal(DQN.load(tmp_path / "m.zip", device="cpu").predict(obs, deterministic=True)[0], greedy)
+    again = TemporallyExtendedDQN.load(tmp_path / "m.zip", device="cpu")
+    assert again.exploration_repeat == 2.0 and again.max_repeat == 32
+    with pytest.raises(ValueError, match="exploration_repeat"):
+        TemporallyExtendedDQN("MlpPolicy", env, exploration_repeat=1.0)
+    from harness.train import DQNConfig
+    with pytest.raises(ValueError, match="exploration_repeat"):
+        DQNConfig(exploration_repeat=0.5)
