@@ -182,5 +182,5 @@ def test_a_training_with_ez_greedy_exploration_resumes_with_it(tmp_path):
     train(cfg, progress=False)
     path = train(replace(cfg, total_timesteps=300), resume=True, progress=False)
     again = TemporallyExtendedDQN.load(path, device="cpu")
-    assert again.num_timesteps == 300 and again.exploration_repeat == 3.0  # not the default: resumed as ez-greedy
+    assert again.num_timesteps == 300 and again.exploration_repeat == 3.0  # not the default: kept across the resume
     assert DQNPolicy(path).act(np.zeros(3, np.float32), {}) in range(7)  # plays as any DQN does
