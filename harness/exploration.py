@@ -4,8 +4,9 @@ Plain epsilon-greedy explores one step at a time: a run of ten random pans the s
 a policy needs to find a target it swept away from, comes up with probability about
 ``(eps / 7) ** 10``, so the value of coming back is never experienced. ez-greedy keeps
 epsilon-greedy's rule for when to explore and, when it does, repeats the random action for a
-duration drawn from a zeta distribution, so long runs of one action happen as often as short
-ones do in proportion.
+duration drawn from a zeta distribution: with exponent 2, one exploration in 16 holds its
+action for ten steps or more. On the surrogate it did not teach the DQN to search, and cost it
+the far road (attempt 12, ``results/ANALYSIS.md``); it is kept as an option, off by default.
 """
 from __future__ import annotations
 
