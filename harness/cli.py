@@ -457,14 +457,17 @@ def surrogate_eval_cmd(
         except (OSError, ValueError) as e:
             raise UserError(f"--config {config}: {e}") from None
     table = Table(title=f"PTZSurrogate-v0 ({detector}'s measured response, {draws} draws), {episodes} episodes: {where}")
-    for col in ("policy", "success", "R_total", "actions (median)", "zoom_in share", "final zoom (median)"):
+    away = float(scenarios.get("away_prob", 0.0) if isinstance(scenarios, dict) else scenarios.away_prob) > 0
+    columns = ("policy", "success", "R_total", "actions (median)", "zoom_in share", "final zoom (median)")
+    for col in columns + (("aimed away: target right / left",) if away else ()):
         table.add_column(col, justify="left" if col == "policy" else "right", no_wrap=col == "policy")
     for name in policies:
         r = evaluate_on_surrogate(name, scenarios, episodes, seed, detector, draws=draws)
         # dqn:runs/surrogate/NAME/policy.zip is shown as dqn:surrogate/NAME
         label = "dqn:" + "/".join(Path(name[4:]).parts[-3:-1]) if name.startswith("dqn:") and name.endswith("policy.zip") else name
+        sides = (f"{r['right_successes']}/{r['right_episodes']} / {r['left_successes']}/{r['left_episodes']}",) if away else ()
         table.add_row(label, f"{r['success']:.0%}", f"{r['R_total']:.1f}", f"{r['steps_median']:.0f}",
-                      f"{r['zoom_in_share']:.1%}", f"{r['final_zoom_median']:.2f}")
+                      f"{r['zoom_in_share']:.1%}", f"{r['final_zoom_median']:.2f}", *sides)
     Console().print(table)
 
 

@@ -75,7 +75,8 @@ def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: 
     :param scenarios: the :class:`~harness.env.ScenarioDistribution` fields the scenes are drawn with.
     :param draws: how the stand-in draws a frame's score (:data:`detectors.response.DRAWS`).
     :returns: episodes, success rate, mean R_total, median actions, the share of ``zoom_in`` actions,
-        and the median zoom at the end.
+        the median zoom at the end, and for the scenes that start aimed past the target (``away_prob``)
+        the successes and episodes with the target to the right and to the left of the first view.
     """
     import numpy as np
 
@@ -86,6 +87,7 @@ def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: 
     env = PTZSurrogateEnv(detector, scenarios=scenarios, response=response, draws=draws)
     agent = make_policy(policy, seed=seed)
     successes, totals, steps, zooms, actions = [], [], [], [], []
+    sides = {"right": [0, 0], "left": [0, 0]}  # aimed-away scenes: [successes, episodes] by the target's side
     for i in range(episodes):
         obs, info = env.reset(seed=seed + i)
         agent.reset(seed + i)
@@ -96,9 +98,28 @@ def evaluate_on_surrogate(policy: str, scenarios: dict | None = None, episodes: 
             obs, _, terminated, truncated, info = env.step(a)
             done = terminated or truncated
         successes.append(info["end_reason"] == "success")
+        side = _target_side(env.scenario)
+        if side is not None:
+            sides[side][0] += successes[-1]
+            sides[side][1] += 1
         totals.append(info["total_reward"])
         steps.append(info["steps"])
         zooms.append(info["zoom"])
     return {"episodes": episodes, "success": float(np.mean(successes)), "R_total": float(np.mean(totals)),
             "steps_median": float(np.median(steps)), "zoom_in_share": float(np.mean(np.array(actions) == PTZCommand.ZOOM_IN)),
-            "final_zoom_median": float(np.median(zooms))}
+            "final_zoom_median": float(np.median(zooms)),
+            **{f"{side}_{what}": sides[side][k] for side in sides for k, what in enumerate(("successes", "episodes"))}}
+
+
+def _target_side(spec) -> str | None:
+    """Where a scene that starts aimed past its target has the target: "right" or "left" of the first
+    view (pan grows to the left); None for a scene aimed at it."""
+    if spec.initial_pan_deg is None:
+        return None
+    from scenes.camera import look_at_angles
+    from scenes.routes import route_for
+
+    cam = spec.camera
+    x, y, _ = route_for(spec).pose(0.0)
+    pan, _ = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [x, y, 0.8])
+    return "left" if pan > spec.initial_pan_deg else "right"

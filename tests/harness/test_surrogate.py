@@ -184,3 +184,17 @@ def test_a_training_with_ez_greedy_exploration_resumes_with_it(tmp_path):
     again = TemporallyExtendedDQN.load(path, device="cpu")
     assert again.num_timesteps == 300 and again.exploration_repeat == 3.0  # not the default: kept across the resume
     assert DQNPolicy(path).act(np.zeros(3, np.float32), {}) in range(7)  # plays as any DQN does
+
+
+def test_surrogate_eval_counts_the_lost_targets_found_on_each_side(tmp_path):
+    from harness.surrogate import evaluate_on_surrogate
+
+    away = {"routes": ["near"], "weathers": ["clear"], "hours": [12.0, 12.0], "speed_levels": [1], "away_prob": 1.0}
+    # oracle knows where the target is: it finds it on either side; static never turns, so never
+    found = evaluate_on_surrogate("oracle", away, episodes=8, response=_table(tmp_path))
+    assert found["right_episodes"] + found["left_episodes"] == 8 and min(found["right_episodes"], found["left_episodes"]) > 0
+    assert found["right_successes"] == found["right_episodes"] and found["left_successes"] == found["left_episodes"]
+    still = evaluate_on_surrogate("static", away, episodes=8, response=_table(tmp_path))
+    assert still["right_successes"] == still["left_successes"] == 0 and still["success"] == 0
+    aimed = evaluate_on_surrogate("static", {**away, "away_prob": 0.0}, episodes=2, response=_table(tmp_path))
+    assert aimed["right_episodes"] == aimed["left_episodes"] == 0  # aimed at the target: no side to count
