@@ -457,7 +457,7 @@ def surrogate_eval_cmd(
         except (OSError, ValueError) as e:
             raise UserError(f"--config {config}: {e}") from None
     table = Table(title=f"PTZSurrogate-v0 ({detector}'s measured response, {draws} draws), {episodes} episodes: {where}")
-    away = float(scenarios.get("away_prob", 0.0) if isinstance(scenarios, dict) else scenarios.away_prob) > 0
+    away = float(scenarios.get("away_prob", 0.0)) > 0  # scenes aimed past the target: count the sides
     columns = ("policy", "success", "R_total", "actions (median)", "zoom_in share", "final zoom (median)")
     for col in columns + (("aimed away: target right / left",) if away else ()):
         table.add_column(col, justify="left" if col == "policy" else "right", no_wrap=col == "policy")

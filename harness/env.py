@@ -459,11 +459,15 @@ def seek_observation(obs: np.ndarray, info: dict, last_action: Optional[int]) ->
         ``steps_undetected``: observations in a row, this one included, with nothing detected).
     :param last_action: the action that led here; ``None`` right after ``reset``.
     """
-    waited = min(info["steps_undetected"] / SEEK_SCALE_STEPS, 1.0)
-    return np.concatenate([search_observation(obs, info, last_action), [waited]]).astype(np.float32)
+    return np.append(search_observation(obs, info, last_action), _waited(info["steps_undetected"])).astype(np.float32)
 
 
-class PTZSeekEnv(PTZEnv):
+def _waited(steps_undetected: int) -> float:
+    """The steps since the target was last detected, over :data:`SEEK_SCALE_STEPS`, clipped to 1."""
+    return min(steps_undetected / SEEK_SCALE_STEPS, 1.0)
+
+
+class PTZSeekEnv(PTZSearchEnv):
     """``PTZSearch-v0`` plus how long nothing has been detected: a state that keeps changing while it searches.
 
     Registered as ``PTZSeek-v0``. With ``PTZSearch-v0``'s observation a policy that has swept
@@ -477,16 +481,12 @@ class PTZSeekEnv(PTZEnv):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        base, n = self.observation_space, len(PTZCommand)
-        self.observation_space = spaces.Box(
-            low=np.concatenate([base.low, np.zeros(2 + n, np.float32), -np.ones(2, np.float32), [0.0]]).astype(np.float32),
-            high=np.concatenate([base.high, np.ones(2 + n, np.float32), np.ones(2, np.float32), [1.0]]).astype(np.float32),
-            dtype=np.float32,
-        )
+        search = self.observation_space
+        self.observation_space = spaces.Box(low=np.append(search.low, np.float32(0.0)),
+                                            high=np.append(search.high, np.float32(1.0)), dtype=np.float32)
 
     def _obs(self, state: np.ndarray, action: Optional[int]) -> np.ndarray:
-        info = {"zoom_frac": self._zoom_frac(), **self._turned(), "steps_undetected": self.steps_undetected}
-        return seek_observation(super()._obs(state, action), info, action)
+        return np.append(super()._obs(state, action), _waited(self.steps_undetected)).astype(np.float32)
 
 
 def observation_builder(dim: int):

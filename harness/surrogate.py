@@ -116,10 +116,7 @@ def _target_side(spec) -> str | None:
     view (pan grows to the left); None for a scene aimed at it."""
     if spec.initial_pan_deg is None:
         return None
-    from scenes.camera import look_at_angles
-    from scenes.routes import route_for
+    from scenes.routes import aim_at_start
 
-    cam = spec.camera
-    x, y, _ = route_for(spec).pose(0.0)
-    pan, _ = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [x, y, 0.8])
+    pan, _ = aim_at_start(spec)
     return "left" if pan > spec.initial_pan_deg else "right"

@@ -9,7 +9,7 @@ import numpy as np
 from .camera import look_at_angles
 from .spec import ROUTE_DISTANCES_M, SPEED_LEVELS_MPS, ScenarioSpec
 
-__all__ = ["Route", "route_for", "aim_away", "ROAD_HALF_LENGTH_M"]
+__all__ = ["Route", "route_for", "aim_at_start", "aim_away", "ROAD_HALF_LENGTH_M"]
 
 #: Roads run along y from -ROAD_HALF_LENGTH_M to +ROAD_HALF_LENGTH_M.
 ROAD_HALF_LENGTH_M = 200.0
@@ -71,15 +71,20 @@ def route_for(spec: ScenarioSpec) -> Route:
     return Route(np.asarray(spec.waypoints, float), speed=spec.waypoint_speed_mps)
 
 
+def aim_at_start(spec: ScenarioSpec) -> tuple[float, float]:
+    """The pan and tilt (degrees) that aim the scenario's camera at its target where the target starts."""
+    cam = spec.camera
+    x, y, _ = route_for(spec).pose(0.0)
+    return look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [x, y, 0.8])
+
+
 def aim_away(spec: ScenarioSpec, rng: np.random.Generator) -> ScenarioSpec:
     """The scenario with the camera aimed just past its target: 0.6-0.9 of the field of view to a random side.
 
     The target starts just outside the view (the ablation's "target lost" scene), and nothing
     in the first frame says which way it is. Draws two numbers from ``rng``: the side, then the distance.
     """
-    cam = spec.camera
-    hfov = cam.hfov_deg(spec.initial_zoom)
-    x, y, _ = route_for(spec).pose(0.0)
-    pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [x, y, 0.8])
+    hfov = spec.camera.hfov_deg(spec.initial_zoom)
+    pan, tilt = aim_at_start(spec)
     pan += rng.choice([-1, 1]) * rng.uniform(0.6, 0.9) * hfov
     return spec.model_copy(update={"initial_pan_deg": pan, "initial_tilt_deg": tilt})
