@@ -13,8 +13,15 @@ A policy maps the env's observation (and info) to an action. The baselines:
   (``follow="decoy"``): perfect inspection, the upper bound of judging it.
 
 ``dqn`` loads an SB3 DQN checkpoint (the shipped default, or ``dqn:PATH``). A learned
-policy's name takes options after ``@``: ``dqn@eps=0.05`` acts epsilon-greedily (a
-random action with probability 0.05, seeded per episode), as DQN papers evaluate.
+policy's name takes options after ``@``, comma-separated:
+
+* ``dqn@eps=0.05`` acts epsilon-greedily (a random action with probability 0.05, seeded
+  per episode), as DQN papers evaluate;
+* ``dqn@sweep=18`` hands the camera to a built-in search (:class:`PanSweep`) once nothing
+  has been detected for ``sweep_after`` observations in a row (default 4): widest zoom,
+  the starting tilt, and a pan sweep 18 degrees either side of the starting pan, until
+  something is detected and the policy acts again. A search written in, not learned:
+  results carry the option in the policy's name.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ from scenes.camera import PTZCommand, look_at_angles
 from scenes.errors import UserError
 from scenes.spec import CameraSpec
 
-__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "DQNPolicy", "make_policy", "policy_version",
+__all__ = ["Policy", "StaticPolicy", "RandomPolicy", "ServoPolicy", "OraclePolicy", "PanSweep", "DQNPolicy", "make_policy", "policy_version",
            "split_policy_options", "stale_policy", "BASELINES", "POLICY_NAMES", "POLICIES_DIR", "PolicyError"]
 
 POLICIES_DIR = Path(__file__).resolve().parent / "shipped_policies"
@@ -231,6 +238,54 @@ class OraclePolicy(ServoPolicy):
         return int(PTZCommand.UP if d_tilt > 0 else PTZCommand.DOWN)
 
 
+class PanSweep:
+    """A search for a target nobody sees: widest zoom, the starting tilt, then pan back and forth.
+
+    What a learned policy on ``PTZ-v0``'s 3-value state cannot do by itself (it sees the same
+    ``(0, 0, 0)`` wherever the camera points, so it turns one way only): it reads how far the
+    camera has turned since the episode began (``info["pan_from_start"]``, ``"tilt_from_start"``,
+    the camera's own encoders, no privileged information) and sweeps between ``+-half_width_deg``
+    about the starting pan, first to the right. It takes over once nothing has been detected for
+    ``after`` observations in a row (``info["steps_undetected"]``), so a detection lost for a
+    frame or two is left to the policy.
+
+    :param camera: the camera it steers (its zoom range and tilt step).
+    :param half_width_deg: how far either side of the starting pan the sweep turns back.
+    :param after: observations in a row with nothing detected before it takes over (1: at once).
+    """
+
+    def __init__(self, camera: CameraSpec | None = None, half_width_deg: float = 18.0, after: int = 4):
+        if half_width_deg <= 0 or after < 1:
+            raise PolicyError(f"a sweep needs a half-width above 0 degrees and after >= 1, not {half_width_deg}, {after}")
+        self.camera = camera or CameraSpec()
+        self.half_width_deg = half_width_deg
+        self.after = after
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        self._panning = PTZCommand.RIGHT
+
+    def takes_over(self, info: dict[str, Any]) -> bool:
+        """Whether nothing has been detected for long enough that the sweep acts, not the policy."""
+        return int(info.get("steps_undetected", 0)) >= self.after
+
+    def act(self, obs, info: dict[str, Any]) -> int:
+        cam = self.camera
+        zoom = float(info.get("zoom", cam.zoom_min))
+        if zoom > cam.zoom_min:
+            return int(PTZCommand.ZOOM_OUT)
+        tilt_step = cam.tilt_speed_dps * cam.t_base_s / zoom  # one tilt action, in degrees, at this zoom
+        tilted = float(info.get("tilt_from_start", 0.0))
+        if abs(tilted) > tilt_step / 2:
+            return int(PTZCommand.DOWN if tilted > 0 else PTZCommand.UP)
+        turned = float(info.get("pan_from_start", 0.0))  # pan falls as the camera turns right
+        if self._panning == PTZCommand.RIGHT and turned <= -self.half_width_deg:
+            self._panning = PTZCommand.LEFT
+        elif self._panning == PTZCommand.LEFT and turned >= self.half_width_deg:
+            self._panning = PTZCommand.RIGHT
+        return int(self._panning)
+
+
 class DQNPolicy:
     """A trained SB3 DQN, acting greedily.
 
@@ -242,9 +297,12 @@ class DQNPolicy:
     :param path: a ``policy.zip`` or a folder holding one.
     :param name: the name results carry.
     :param eps: probability of a uniformly random action instead of the greedy one (0: greedy).
+    :param sweep: half-width in degrees of a built-in :class:`PanSweep` that acts while nothing is
+        detected (0: none, the policy alone).
+    :param sweep_after: observations in a row with nothing detected before the sweep takes over.
     """
 
-    def __init__(self, path: Path | str, name: str = "dqn", eps: float = 0.0):
+    def __init__(self, path: Path | str, name: str = "dqn", eps: float = 0.0, sweep: float = 0.0, sweep_after: int = 4):
         from stable_baselines3 import DQN
 
         p = Path(path)
@@ -266,13 +324,19 @@ class DQNPolicy:
         self._last_action: int | None = None
         self.eps = eps
         self.rng = np.random.default_rng(0)
+        self.sweep = PanSweep(half_width_deg=sweep, after=sweep_after) if sweep > 0 else None
 
     def reset(self, seed: int | None = None) -> None:
         self._last_action = None
+        if self.sweep is not None:
+            self.sweep.reset()
         if seed is not None:
             self.rng = np.random.default_rng(seed)
 
     def act(self, obs, info) -> int:
+        if self.sweep is not None and self.sweep.takes_over(info):
+            self._last_action = self.sweep.act(obs, info)
+            return self._last_action
         obs = np.asarray(obs, np.float32)
         if self._features is not None and obs.shape != self.model.observation_space.shape:
             obs = self._features(obs, info, self._last_action)
@@ -302,11 +366,11 @@ POLICY_NAMES = (*BASELINES, *_SHIPPED)
 
 
 #: options a learned policy's name may carry after "@", with their types
-_OPTIONS = {"eps": float}
+_OPTIONS = {"eps": float, "sweep": float, "sweep_after": int}
 
 
 def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
-    """``"dqn@eps=0.05"`` -> ``("dqn", {"eps": 0.05})``; a name without ``@`` has no options.
+    """``"dqn@eps=0.05,sweep=18"`` -> ``("dqn", {"eps": 0.05, "sweep": 18.0})``; a name without ``@`` has no options.
 
     :raises PolicyError: an unknown option, a malformed one, or options on a baseline.
     """
@@ -323,9 +387,14 @@ def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
         try:
             opts[key] = _OPTIONS[key](value)
         except ValueError:
-            raise PolicyError(f"policy {name!r}: {key} must be a number, got {value!r}") from None
+            kind = "a whole number" if _OPTIONS[key] is int else "a number"
+            raise PolicyError(f"policy {name!r}: {key} must be {kind}, got {value!r}") from None
     if not 0.0 <= opts.get("eps", 0.0) <= 1.0:
         raise PolicyError(f"policy {name!r}: eps must be between 0 and 1")
+    if opts.get("sweep", 1.0) <= 0 or opts.get("sweep_after", 1) < 1:
+        raise PolicyError(f"policy {name!r}: sweep is a half-width in degrees above 0, sweep_after a count of 1 or more")
+    if "sweep_after" in opts and "sweep" not in opts:
+        raise PolicyError(f"policy {name!r}: sweep_after sets when a sweep starts; give sweep=DEGREES too")
     return base, opts
 
 

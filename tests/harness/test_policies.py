@@ -312,3 +312,58 @@ def test_a_policy_trained_against_other_detector_weights_is_stale(tmp_path, monk
     finally:
         _REGISTRY.pop("test-in-loop", None)
 
+
+
+def test_pan_sweep_widens_levels_then_sweeps_both_ways():
+    """With nothing detected the sweep zooms out, returns to the starting tilt, and pans out and back about the start."""
+    from harness.policies import PanSweep
+
+    cam = CameraSpec()
+    sweep = PanSweep(cam, half_width_deg=9.0, after=2)
+    lost = {"steps_undetected": 2, "zoom": 1.0, "tilt_from_start": 0.0, "pan_from_start": 0.0}
+    assert not sweep.takes_over({**lost, "steps_undetected": 1}) and sweep.takes_over(lost)
+    assert sweep.act(None, {**lost, "zoom": 2.5}) == PTZCommand.ZOOM_OUT
+    step = cam.tilt_speed_dps * cam.t_base_s
+    assert sweep.act(None, {**lost, "tilt_from_start": 2 * step}) == PTZCommand.DOWN
+    assert sweep.act(None, {**lost, "tilt_from_start": -2 * step}) == PTZCommand.UP
+    assert sweep.act(None, {**lost, "tilt_from_start": 0.4 * step}) == PTZCommand.RIGHT  # within half a step: level
+    # pan falls as the camera turns right: right to -9, back left to +9, right again
+    pans = []
+    pan = 0.0
+    for _ in range(20):
+        a = sweep.act(None, {**lost, "pan_from_start": pan})
+        pans.append(pan)
+        pan += -3.0 if a == PTZCommand.RIGHT else 3.0
+    assert min(pans) == -9.0 and max(pans) == 9.0 and pans[:5] == [0.0, -3.0, -6.0, -9.0, -6.0]
+    sweep.reset()
+    assert sweep.act(None, {**lost, "pan_from_start": 6.0}) == PTZCommand.RIGHT  # a new episode starts to the right
+
+
+def test_sweep_option_hands_the_camera_over_only_while_nothing_is_detected():
+    from harness.policies import split_policy_options
+
+    assert split_policy_options("dqn@sweep=18,sweep_after=2") == ("dqn", {"sweep": 18.0, "sweep_after": 2})
+    for bad, why in (("dqn@sweep=0", "above 0"), ("dqn@sweep=18,sweep_after=0", "1 or more"),
+                     ("dqn@sweep_after=3", "give sweep"), ("dqn@sweep=18,sweep_after=1.5", "whole number")):
+        with pytest.raises(PolicyError, match=why):
+            split_policy_options(bad)
+    greedy, hybrid = make_policy("dqn"), make_policy("dqn@sweep=18,sweep_after=3")
+    assert hybrid.sweep.half_width_deg == 18.0 and hybrid.sweep.after == 3 and greedy.sweep is None
+    obs = np.zeros(3, np.float32)
+    info = {"zoom": 1.0, "tilt_from_start": 0.0, "pan_from_start": 0.0}
+    for waited in (0, 1, 2):  # short of the wait, the learned policy acts
+        assert hybrid.act(obs, {**info, "steps_undetected": waited}) == greedy.act(obs, {**info, "steps_undetected": waited})
+    assert hybrid.act(obs, {**info, "steps_undetected": 3}) == PTZCommand.RIGHT
+    assert hybrid.act(obs, {**info, "steps_undetected": 3, "zoom": 3.0}) == PTZCommand.ZOOM_OUT
+
+
+def test_the_sweep_finds_a_target_aimed_past_on_either_side():
+    """On the surrogate (the world's geometry, a detector's measured response), scenes aimed past the
+    target: the shipped dqn alone finds it on at most one side; with the sweep it finds it on both."""
+    from harness.surrogate import evaluate_on_surrogate
+
+    scenes = {"routes": ["medium"], "hours": [10.0, 14.0], "weathers": ["clear"], "away_prob": 1.0}
+    with_sweep = evaluate_on_surrogate("dqn@sweep=18", scenes, episodes=12, seed=0)
+    assert with_sweep["right_successes"] > 0 and with_sweep["left_successes"] > 0
+    alone = evaluate_on_surrogate("dqn", scenes, episodes=12, seed=0)
+    assert with_sweep["success"] > alone["success"]
