@@ -298,7 +298,7 @@ class DQNPolicy:
     :param name: the name results carry.
     :param eps: probability of a uniformly random action instead of the greedy one (0: greedy).
     :param sweep: half-width in degrees of a built-in :class:`PanSweep` that acts while nothing is
-        detected (0: none, the policy alone).
+        detected (0: none, the policy alone); it steers the default :class:`CameraSpec`, the suites' camera.
     :param sweep_after: observations in a row with nothing detected before the sweep takes over.
     """
 
@@ -391,7 +391,7 @@ def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
             raise PolicyError(f"policy {name!r}: {key} must be {kind}, got {value!r}") from None
     if not 0.0 <= opts.get("eps", 0.0) <= 1.0:
         raise PolicyError(f"policy {name!r}: eps must be between 0 and 1")
-    if opts.get("sweep", 1.0) <= 0 or opts.get("sweep_after", 1) < 1:
+    if not opts.get("sweep", 1.0) > 0 or opts.get("sweep_after", 1) < 1:  # "not >" refuses nan too
         raise PolicyError(f"policy {name!r}: sweep is a half-width in degrees above 0, sweep_after a count of 1 or more")
     if "sweep_after" in opts and "sweep" not in opts:
         raise PolicyError(f"policy {name!r}: sweep_after sets when a sweep starts; give sweep=DEGREES too")

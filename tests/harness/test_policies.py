@@ -343,7 +343,7 @@ def test_sweep_option_hands_the_camera_over_only_while_nothing_is_detected():
     from harness.policies import split_policy_options
 
     assert split_policy_options("dqn@sweep=18,sweep_after=2") == ("dqn", {"sweep": 18.0, "sweep_after": 2})
-    for bad, why in (("dqn@sweep=0", "above 0"), ("dqn@sweep=18,sweep_after=0", "1 or more"),
+    for bad, why in (("dqn@sweep=0", "above 0"), ("dqn@sweep=nan", "above 0"), ("dqn@sweep=18,sweep_after=0", "1 or more"),
                      ("dqn@sweep_after=3", "give sweep"), ("dqn@sweep=18,sweep_after=1.5", "whole number")):
         with pytest.raises(PolicyError, match=why):
             split_policy_options(bad)
