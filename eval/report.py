@@ -10,7 +10,35 @@ from .plots import write_plots
 from .runner import read_results
 from .tables import write_tables
 
-__all__ = ["write_report"]
+__all__ = ["current_results", "write_report"]
+
+
+def current_results(results: list[dict], jobs: list[dict]) -> tuple[list[dict], int, int]:
+    """The results that belong to the plan: ``(kept, superseded, unplanned)``.
+
+    A line whose policy or detector version differs from its planned episode's is of weights that
+    were retrained since; a resumed run stopped part-way still holds such lines for the episodes it
+    has not run again, and they must not fill its tables. A line no planned episode has (a policy
+    the suite no longer names) is left out too. Lines written before detector fingerprints existed
+    count as current, as they do for ``--resume``. Without a plan every line is kept.
+
+    :param results: per-episode records (``read_results``)
+    :param jobs: the plan's episodes (``plan.json``'s ``jobs``)
+    """
+    if not jobs:
+        return results, 0, 0
+    planned = {job["id"]: job for job in jobs}
+    kept, superseded, unplanned = [], 0, 0
+    for record in results:
+        job = planned.get(record["id"])
+        if job is None:
+            unplanned += 1
+        elif (record.get("policy_version", "") != job.get("policy_version", "")
+              or record.get("detector_version") not in (None, job.get("detector_version"))):
+            superseded += 1
+        else:
+            kept.append(record)
+    return kept, superseded, unplanned
 
 
 def write_report(run_dir: Path | str, out: Path | str) -> Path:
@@ -19,9 +47,13 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     results = read_results(run_dir)
     if not results:
         raise FileNotFoundError(f"no finished episodes in {run_dir / 'results.jsonl'}")
-    out.mkdir(parents=True, exist_ok=True)
     plan = run_dir / "plan.json"
     plan_data = json.loads(plan.read_text()) if plan.is_file() else {}
+    results, superseded, unplanned = current_results(results, plan_data.get("jobs", []))
+    if not results:
+        raise FileNotFoundError(f"no episodes in {run_dir / 'results.jsonl'} are of the versions its plan names "
+                                f"({superseded} superseded, {unplanned} not planned): resume the run first")
+    out.mkdir(parents=True, exist_ok=True)
     # rows follow the plan (the suites' order of policies), not the order episodes finished in: a resumed
     # run appends a retrained policy's episodes at the end of results.jsonl
     order = {job["id"]: i for i, job in enumerate(plan_data.get("jobs", []))}
@@ -43,6 +75,12 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
         lines += [f"**A partial run: {len(finished):,} of its {len(planned):,} planned episodes.** Episodes run "
                   f"episode index first, so every table has about the same n (given in every cell); {resume} "
                   "runs the rest.", ""]
+    if superseded:
+        lines += [f"**{superseded:,} superseded episodes left out:** their lines are of an older policy or detector "
+                  f"version than the plan's (retrained since they ran); {resume} runs them again.", ""]
+    if unplanned:
+        lines += [f"**{unplanned:,} episodes left out that the plan no longer has** (a policy or cell the suite "
+                  "no longer names).", ""]
     from harness.policies import stale_policy
 
     skipped = set(plan_data.get("skipped_stale", []))

@@ -319,6 +319,32 @@ def test_the_report_of_a_partial_run_says_how_much_is_missing(tmp_path):
     assert "**A partial run: 1 of its 2 planned episodes.**" in readme and "--resume" in readme
 
 
+def test_the_report_leaves_out_superseded_and_unplanned_lines(tmp_path):
+    """A resumed run stopped before it ran an episode again must not table that episode's old line."""
+    from eval.report import write_report
+
+    suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", max_steps=2)
+    out = tmp_path / "run"
+    run_suite(suite, out=out, log_episodes=False)
+    path = out / "results.jsonl"
+    near, far = (json.loads(line) for line in path.read_text().splitlines())
+    old = far | {"detector_version": "0ldweights000", "R_total": -999.0}  # of weights retrained since
+    gone = near | {"id": near["id"].replace("static", "dqn-old"), "policy": "dqn-old"}  # a policy the suite dropped
+    path.write_text("".join(json.dumps(r) + "\n" for r in (near, old, gone)))
+    report = write_report(out, tmp_path / "tables")
+    readme = (report / "README.md").read_text()
+    assert "**A partial run: 1 of its 2 planned episodes.**" in readme
+    assert "**1 superseded episodes left out:**" in readme and "no longer has" in readme
+    copied = [json.loads(line) for line in (report / "results.jsonl").read_text().splitlines()]
+    assert len(copied) == 3  # the results file travels whole; only the tables leave lines out
+    table = (report / "table2_distance.md").read_text()
+    assert "-999" not in table and "dqn-old" not in table
+    path.write_text(json.dumps(old) + "\n")  # nothing current: a clear error, nothing written
+    with pytest.raises(FileNotFoundError, match="1 superseded"):
+        write_report(out, tmp_path / "none")
+    assert not (tmp_path / "none").exists()
+
+
 def test_a_run_goes_episode_by_episode_across_cells(tmp_path):
     suite = _static_suite(tmp_path, cells=NEAR + ", {name: far, scenario: {route: far, hour: 12.0}}", episodes=2, max_steps=2)
     out = tmp_path / "run"
