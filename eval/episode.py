@@ -67,7 +67,7 @@ def _policy(name: str, seed: int, camera, aim: str = "target"):
         _POLICIES[name] = make_policy(name, seed=seed)
     p = _POLICIES[name]
     if isinstance(p, ServoPolicy) and p.camera != camera:  # its dead zones follow the scenario's camera
-        p = _POLICIES[name] = type(p)(camera, a_e=p.a_e, G=p.G, margin=p.margin)
+        p = _POLICIES[name] = p.for_camera(camera)
     if isinstance(p, OraclePolicy):  # a camera started on a decoy: the oracle inspects it (Table 3's upper bound)
         p.follow = "decoy" if aim == "decoy" else "target"
     p.reset(seed)

@@ -22,6 +22,10 @@ policy's name takes options after ``@``, comma-separated:
   the starting tilt, and a pan sweep 18 degrees either side of the starting pan, until
   something is detected and the policy acts again. A search written in, not learned:
   results carry the option in the policy's name.
+
+``servo`` takes the same ``sweep`` and ``sweep_after`` (``servo@sweep=18``): the practitioner's
+controller with the same search, so that what the sweep adds to a learned policy can be told
+apart from what it adds to any controller. The other baselines take no options.
 """
 
 from __future__ import annotations
@@ -97,12 +101,16 @@ class ServoPolicy:
     :param a_e: expected box-area ratio (the reward's).
     :param G: the state's area gain.
     :param margin: dead zones as a fraction of one step (0.5 is the bare minimum).
+    :param sweep: half-width in degrees of a built-in :class:`PanSweep` that acts while nothing is
+        detected (0: none; nothing detected, it zooms out and waits).
+    :param sweep_after: observations in a row with nothing detected before the sweep takes over.
     """
 
     name = "servo"
     revision = 0  # see StaticPolicy.revision
 
-    def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6):
+    def __init__(self, camera: CameraSpec | None = None, a_e: float = 0.03, G: float | None = None, margin: float = 0.6,
+                 sweep: float = 0.0, sweep_after: int = 4):
         self.camera = camera or CameraSpec()
         self.a_e = a_e
         self.G = G if G is not None else 1.0 / a_e
@@ -110,11 +118,21 @@ class ServoPolicy:
         step_x, step_y = self.camera.step_fractions()
         # s_x and s_y span 2 across the frame, so one step is twice the frame fraction
         self.dead_zone = (margin * 2 * step_x, margin * 2 * step_y)
+        self.sweep = PanSweep(self.camera, half_width_deg=sweep, after=sweep_after) if sweep > 0 else None
+
+    def for_camera(self, camera: CameraSpec) -> "ServoPolicy":
+        """The same controller for another camera (its dead zones and the sweep's steps follow the camera's)."""
+        sweep = self.sweep
+        return ServoPolicy(camera, a_e=self.a_e, G=self.G, margin=self.margin,
+                           sweep=sweep.half_width_deg if sweep else 0.0, sweep_after=sweep.after if sweep else 4)
 
     def reset(self, seed: int | None = None) -> None:
-        pass
+        if self.sweep is not None:
+            self.sweep.reset()
 
     def act(self, obs, info) -> int:
+        if self.sweep is not None and self.sweep.takes_over(info):
+            return self.sweep.act(obs, info)
         s_x, s_y, s_a = (float(v) for v in obs[:3])
         if s_a <= 0:  # nothing detected: widen the view
             return int(PTZCommand.ZOOM_OUT)
@@ -184,6 +202,10 @@ class OraclePolicy(ServoPolicy):
         self.patience = patience
         self.follow = follow
         self.reset()
+
+    def for_camera(self, camera: CameraSpec) -> "OraclePolicy":
+        return OraclePolicy(camera, a_e=self.a_e, G=self.G, margin=self.margin, success_conf=self.success_conf,
+                            patience=self.patience, follow=self.follow)
 
     def reset(self, seed: int | None = None) -> None:
         self._best_conf = 0.0
@@ -367,23 +389,27 @@ POLICY_NAMES = (*BASELINES, *_SHIPPED)
 
 #: options a learned policy's name may carry after "@", with their types
 _OPTIONS = {"eps": float, "sweep": float, "sweep_after": int}
+#: the options a baseline takes (a baseline not named takes none)
+_BASELINE_OPTIONS = {"servo": ("sweep", "sweep_after")}
 
 
 def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
     """``"dqn@eps=0.05,sweep=18"`` -> ``("dqn", {"eps": 0.05, "sweep": 18.0})``; a name without ``@`` has no options.
 
-    :raises PolicyError: an unknown option, a malformed one, or options on a baseline.
+    :raises PolicyError: an unknown option, a malformed one, or an option the baseline does not take.
     """
     if "@" not in name:
         return name, {}
     base, _, spec = name.partition("@")
-    if base in BASELINES:
-        raise PolicyError(f"policy {name!r}: options (@...) are for learned policies, not the baseline {base!r}")
+    known = _BASELINE_OPTIONS.get(base, ()) if base in BASELINES else tuple(_OPTIONS)
+    if not known:
+        raise PolicyError(f"policy {name!r}: options (@...) are for learned policies and servo, not the baseline {base!r}")
     opts: dict[str, Any] = {}
     for item in spec.split(","):
         key, eq, value = item.partition("=")
-        if key not in _OPTIONS or not eq:
-            raise PolicyError(f"policy {name!r}: unknown option {item!r}; known: " + ", ".join(f"{k}=VALUE" for k in _OPTIONS))
+        if key not in known or not eq:
+            whose = f" for the baseline {base}" if base in BASELINES else ""
+            raise PolicyError(f"policy {name!r}: unknown option {item!r}{whose}; known: " + ", ".join(f"{k}=VALUE" for k in known))
         try:
             opts[key] = _OPTIONS[key](value)
         except ValueError:
@@ -443,7 +469,8 @@ def stale_policy(name: str) -> Optional[str]:
 
 
 def make_policy(name: str, seed: int = 0) -> Policy:
-    """Build a policy by name: a baseline, a shipped DQN, or ``dqn:PATH``; learned ones take ``@eps=P``."""
+    """Build a policy by name: a baseline, a shipped DQN, or ``dqn:PATH``; options after ``@``
+    (:func:`split_policy_options`): ``eps``, ``sweep``, ``sweep_after`` for learned ones, the sweep's for ``servo``."""
     full = name
     name, opts = split_policy_options(name)
     if name == "static":
@@ -451,7 +478,7 @@ def make_policy(name: str, seed: int = 0) -> Policy:
     if name == "random":
         return RandomPolicy(seed)
     if name == "servo":
-        return ServoPolicy()
+        return ServoPolicy(**opts)
     if name == "oracle":
         return OraclePolicy()
     if name in _SHIPPED:

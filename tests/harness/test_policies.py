@@ -357,6 +357,32 @@ def test_sweep_option_hands_the_camera_over_only_while_nothing_is_detected():
     assert hybrid.act(obs, {**info, "steps_undetected": 3, "zoom": 3.0}) == PTZCommand.ZOOM_OUT
 
 
+def test_servo_takes_the_sweep_and_keeps_it_for_another_camera():
+    """``servo@sweep=DEG`` is servo with the same search; the other baselines take no options."""
+    from harness.policies import ServoPolicy, policy_version, split_policy_options
+
+    assert split_policy_options("servo@sweep=12,sweep_after=2") == ("servo", {"sweep": 12.0, "sweep_after": 2})
+    for bad, why in (("servo@eps=0.1", "unknown option"), ("oracle@sweep=18", "not the baseline 'oracle'"),
+                     ("static@sweep=18", "not the baseline"), ("servo@sweep=0", "above 0")):
+        with pytest.raises(PolicyError, match=why):
+            split_policy_options(bad)
+    assert policy_version("servo@sweep=18") == policy_version("servo")
+    plain, searching = make_policy("servo"), make_policy("servo@sweep=12,sweep_after=2")
+    assert isinstance(searching, ServoPolicy) and plain.sweep is None and searching.sweep.after == 2
+    lost = np.zeros(3, np.float32)
+    info = {"zoom": 1.0, "tilt_from_start": 0.0, "pan_from_start": 0.0}
+    assert searching.act(lost, {**info, "steps_undetected": 1}) == plain.act(lost, info) == PTZCommand.ZOOM_OUT
+    assert searching.act(lost, {**info, "steps_undetected": 2}) == PTZCommand.RIGHT
+    assert searching.act(lost, {**info, "steps_undetected": 2, "pan_from_start": -12.5}) == PTZCommand.LEFT
+    searching.reset()
+    assert searching.act(lost, {**info, "steps_undetected": 2, "pan_from_start": -5.0}) == PTZCommand.RIGHT
+    wide = CameraSpec(tilt_speed_dps=2 * CameraSpec().tilt_speed_dps)
+    moved = searching.for_camera(wide)
+    assert moved.camera == wide and moved.sweep.camera == wide and moved.sweep.half_width_deg == 12.0
+    assert moved.dead_zone != searching.dead_zone
+    assert make_policy("oracle").for_camera(wide).camera == wide
+
+
 def test_the_sweep_finds_a_target_aimed_past_on_either_side():
     """On the surrogate (the world's geometry, a detector's measured response), scenes aimed past the
     target: the shipped dqn alone finds it on at most one side; with the sweep it finds it on both."""
