@@ -269,27 +269,45 @@ class PanSweep:
     the camera's own encoders, no privileged information) and sweeps between ``+-half_width_deg``
     about the starting pan, first to the right. It takes over once nothing has been detected for
     ``after`` observations in a row (``info["steps_undetected"]``), so a detection lost for a
-    frame or two is left to the policy.
+    frame or two is left to the policy, and hands the camera back once something has been
+    detected in ``confirm`` observations in a row: a box that flickers in and out at the frame's
+    edge (a weak detection the policy would turn towards and lose again) does not stop the
+    search, while a car the sweep pans onto stays in view one pan further.
 
     :param camera: the camera it steers (its zoom range and tilt step).
     :param half_width_deg: how far either side of the starting pan the sweep turns back.
     :param after: observations in a row with nothing detected before it takes over (1: at once).
+    :param confirm: observations in a row with a detection before it hands the camera back.
     """
 
-    def __init__(self, camera: CameraSpec | None = None, half_width_deg: float = 18.0, after: int = 4):
-        if half_width_deg <= 0 or after < 1:
-            raise PolicyError(f"a sweep needs a half-width above 0 degrees and after >= 1, not {half_width_deg}, {after}")
+    revision = 1
+    """bump when a change alters what the sweep does: results of a policy with a sweep carry it
+    (:func:`policy_version`), so a resumed run runs their episodes again"""
+
+    def __init__(self, camera: CameraSpec | None = None, half_width_deg: float = 18.0, after: int = 4, confirm: int = 2):
+        if half_width_deg <= 0 or after < 1 or confirm < 1:
+            raise PolicyError(f"a sweep needs a half-width above 0 degrees, after >= 1 and confirm >= 1, "
+                              f"not {half_width_deg}, {after}, {confirm}")
         self.camera = camera or CameraSpec()
         self.half_width_deg = half_width_deg
         self.after = after
+        self.confirm = confirm
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
         self._panning = PTZCommand.RIGHT
+        self._searching = False
+        self._seen = 0  # observations in a row with a detection while searching
 
     def takes_over(self, info: dict[str, Any]) -> bool:
-        """Whether nothing has been detected for long enough that the sweep acts, not the policy."""
-        return int(info.get("steps_undetected", 0)) >= self.after
+        """Whether the sweep acts at this observation, not the policy. Call it once per observation."""
+        waited = int(info.get("steps_undetected", 0))
+        if waited >= self.after:
+            self._searching, self._seen = True, 0
+        elif self._searching:
+            self._seen = self._seen + 1 if waited == 0 else 0
+            self._searching = self._seen < self.confirm
+        return self._searching
 
     def act(self, obs, info: dict[str, Any]) -> int:
         cam = self.camera
@@ -426,24 +444,27 @@ def split_policy_options(name: str) -> tuple[str, dict[str, Any]]:
 
 def policy_version(name: str) -> str:
     """A learned policy's weights fingerprint (first 12 hex digits of the SHA-256 of its ``policy.zip``);
-    for a baseline, its :attr:`StaticPolicy.revision` (``""`` for revision 0, else ``"rev<N>"``).
+    for a baseline, its :attr:`StaticPolicy.revision` (``""`` for revision 0, else ``"rev<N>"``). A name
+    with a built-in sweep (``@sweep=DEG``) adds ``"+sweep<N>"``, :attr:`PanSweep.revision`.
 
     Results carry it, so a resumed run re-runs the episodes of a policy retrained or a baseline changed since.
     """
     import hashlib
 
-    name, _ = split_policy_options(name)
+    name, opts = split_policy_options(name)
+    # a built-in sweep is code, not weights: its revision joins the fingerprint
+    sweep = f"+sweep{PanSweep.revision}" if "sweep" in opts else ""
     if name in BASELINES:
         revision = BASELINES[name].revision
-        return f"rev{revision}" if revision else ""
+        return (f"rev{revision}" if revision else "") + sweep
     if name in _SHIPPED:
         path = POLICIES_DIR / _SHIPPED[name] / "policy.zip"
     elif name.startswith("dqn:"):
         path = Path(name[4:])
         path = path / "policy.zip" if path.is_dir() else path
     else:
-        return ""
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
+        return sweep
+    return (hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else "") + sweep
 
 
 def stale_policy(name: str) -> Optional[str]:

@@ -339,6 +339,23 @@ def test_pan_sweep_widens_levels_then_sweeps_both_ways():
     assert sweep.act(None, {**lost, "pan_from_start": 6.0}) == PTZCommand.RIGHT  # a new episode starts to the right
 
 
+def test_pan_sweep_keeps_the_camera_through_a_flickering_detection():
+    """Once searching, one observation with a detection (a weak box at the frame's edge) does not end
+    the search; ``confirm`` in a row do, and the next loss waits ``after`` again."""
+    from harness.policies import PanSweep
+
+    sweep = PanSweep(after=3, confirm=2)
+    waits = [1, 2, 3, 0, 1, 0, 0, 0, 1, 2, 3]
+    assert [sweep.takes_over({"steps_undetected": w}) for w in waits] == [
+        False, False, True, True, True, True, False, False, False, False, True]
+    sweep.reset()
+    assert not sweep.takes_over({"steps_undetected": 0})
+    at_once = PanSweep(after=1, confirm=1)
+    assert at_once.takes_over({"steps_undetected": 1}) and not at_once.takes_over({"steps_undetected": 0})
+    with pytest.raises(PolicyError, match="confirm"):
+        PanSweep(confirm=0)
+
+
 def test_sweep_option_hands_the_camera_over_only_while_nothing_is_detected():
     from harness.policies import split_policy_options
 
@@ -359,14 +376,15 @@ def test_sweep_option_hands_the_camera_over_only_while_nothing_is_detected():
 
 def test_servo_takes_the_sweep_and_keeps_it_for_another_camera():
     """``servo@sweep=DEG`` is servo with the same search; the other baselines take no options."""
-    from harness.policies import ServoPolicy, policy_version, split_policy_options
+    from harness.policies import PanSweep, ServoPolicy, policy_version, split_policy_options
 
     assert split_policy_options("servo@sweep=12,sweep_after=2") == ("servo", {"sweep": 12.0, "sweep_after": 2})
     for bad, why in (("servo@eps=0.1", "unknown option"), ("oracle@sweep=18", "not the baseline 'oracle'"),
                      ("static@sweep=18", "not the baseline"), ("servo@sweep=0", "above 0")):
         with pytest.raises(PolicyError, match=why):
             split_policy_options(bad)
-    assert policy_version("servo@sweep=18") == policy_version("servo")
+    assert policy_version("servo@sweep=18") == policy_version("servo") + f"+sweep{PanSweep.revision}"
+    assert policy_version("dqn@sweep=18") == policy_version("dqn") + f"+sweep{PanSweep.revision}"
     plain, searching = make_policy("servo"), make_policy("servo@sweep=12,sweep_after=2")
     assert isinstance(searching, ServoPolicy) and plain.sweep is None and searching.sweep.after == 2
     lost = np.zeros(3, np.float32)
