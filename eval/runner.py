@@ -2,7 +2,9 @@
 
 Results are appended, one JSON line per finished episode, to
 ``RUN_DIR/results.jsonl`` by the main process only (flush + fsync per line),
-so a killed run loses at most the episodes in flight. ``--resume`` skips
+so a killed run loses at most the episodes in flight; a run stopped by Ctrl-C or SIGTERM lets the
+episodes in flight finish and still writes ``timing.json`` and ``manifest.json`` (marked
+``stopped``). ``--resume`` skips
 every episode whose id is already there, run by the same policy and
 detector weights (their fingerprints are in each result); tables are computed from the
 results file alone, so an interrupted-then-resumed run gives the same
@@ -11,9 +13,12 @@ tables as an uninterrupted one.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -341,18 +346,46 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
     stream = _local_pool(todo, workers) if executor == "local" else _ray_pool(todo, workers)
     from tqdm import tqdm
 
-    bar = tqdm(total=len(jobs) - len(skipped), initial=len(jobs) - len(skipped) - len(todo), desc=f"{suite.name} ({scale})", unit="episode")
-    for result in stream:
-        _append(results_path, result)
-        bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}", refresh=False)  # drawn by update()
-        bar.update(1)
-    bar.close()
-    timing = {"seconds": round(time.time() - t0, 1), "episodes_run": len(todo), "episodes_total": len(jobs),
-              "episodes_skipped_stale": len(skipped),
-              "workers": workers, "executor": executor}
-    (run_dir / "timing.json").write_text(json.dumps(timing, indent=2))
     from harness.manifest import write_manifest
 
-    write_manifest(run_dir, config={**meta, "suites": [m.model_dump() for m in members]},
-                   seeds=sorted({j.seed for j in jobs}), timings=timing)
+    bar = tqdm(total=len(jobs) - len(skipped), initial=len(jobs) - len(skipped) - len(todo), desc=f"{suite.name} ({scale})", unit="episode")
+    finished, stopped = 0, None
+    try:
+        with _sigterm_as_interrupt():
+            for result in stream:
+                _append(results_path, result)
+                finished += 1
+                bar.set_postfix_str(f"{result['suite']}/{result['cell']} {result['policy']}", refresh=False)  # drawn by update()
+                bar.update(1)
+    except BaseException as e:  # a run stopped part-way still records what it ran, and how long it took
+        stopped = type(e).__name__
+        raise
+    finally:
+        bar.close()
+        timing = {"seconds": round(time.time() - t0, 1), "episodes_run": finished, "episodes_total": len(jobs),
+                  "episodes_skipped_stale": len(skipped),
+                  "workers": workers, "executor": executor}
+        if stopped:
+            timing |= {"stopped": stopped, "episodes_left": len(todo) - finished}
+        (run_dir / "timing.json").write_text(json.dumps(timing, indent=2))
+        write_manifest(run_dir, config={**meta, "suites": [m.model_dump() for m in members]},
+                       seeds=sorted({j.seed for j in jobs}), timings=timing)
     return run_dir
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM (``kill``, a scheduler's stop) stops the run as Ctrl-C does: the episodes in flight
+    finish and are kept, and the timing and manifest are written. Only the main thread can set it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
