@@ -2,9 +2,9 @@
 
 Results are appended, one JSON line per finished episode, to
 ``RUN_DIR/results.jsonl`` by the main process only (flush + fsync per line),
-so a killed run loses at most the episodes in flight; a run stopped by Ctrl-C or SIGTERM lets the
-episodes in flight finish and still writes ``timing.json`` and ``manifest.json`` (marked
-``stopped``). ``--resume`` skips
+so a killed run loses at most the episodes in flight. A run stopped by Ctrl-C or SIGTERM writes
+``timing.json`` and ``manifest.json`` all the same (marked ``stopped``); with worker processes it
+lets the episodes running finish and keeps them (with one worker the episode running is lost). ``--resume`` skips
 every episode whose id is already there, run by the same policy and
 detector weights (their fingerprints are in each result); tables are computed from the
 results file alone, so an interrupted-then-resumed run gives the same
@@ -162,7 +162,8 @@ def _local_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver"))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver"),
+                               initializer=_ignore_sigint)
     futures = [pool.submit(run_episode, job) for job in jobs]
     failure, handed_on = None, set()
     try:
@@ -172,8 +173,10 @@ def _local_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
                 break
             handed_on.add(fut)
             yield fut.result()
+    except KeyboardInterrupt as stop:  # Ctrl-C, or SIGTERM (_sigterm_as_interrupt): stop as on a failure
+        failure = stop
     finally:
-        # on a failure (or an interrupt) queued episodes are cancelled, not run to be thrown away;
+        # on a failure (or a stop) queued episodes are cancelled, not run to be thrown away;
         # the ones already running finish, and their results are still handed on below
         pool.shutdown(wait=True, cancel_futures=True)
     if failure is not None:
@@ -181,6 +184,12 @@ def _local_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
             if fut not in handed_on and fut.done() and not fut.cancelled() and fut.exception() is None:
                 yield fut.result()
         raise failure
+
+
+def _ignore_sigint() -> None:
+    """In a worker: Ctrl-C reaches the whole process group, and the main process alone decides (it
+    lets the episodes running finish, and keeps them)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _ray_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[dict]:
@@ -375,8 +384,8 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM (``kill``, a scheduler's stop) stops the run as Ctrl-C does: the episodes in flight
-    finish and are kept, and the timing and manifest are written. Only the main thread can set it."""
+    """SIGTERM (``kill``, a scheduler's stop) stops the run as Ctrl-C does (:func:`_local_pool` lets
+    the episodes running finish), and the timing and manifest are written. Only the main thread can set it."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

@@ -65,21 +65,23 @@ def test_resume_after_kill_gives_the_same_tables(tmp_path):
 
 
 def test_a_stopped_run_still_writes_its_timing_and_manifest(tmp_path):
-    """SIGTERM stops a run as Ctrl-C does: what finished is kept, and timing.json and manifest.json say
-    how much ran and that it was stopped."""
+    """SIGTERM stops a run as Ctrl-C does: the episodes running finish and are kept, and timing.json and
+    manifest.json say how much ran and that it was stopped."""
     suite = _static_suite(tmp_path, episodes=12, max_steps=3)
     out = tmp_path / "stopped"
-    code = f"from eval.runner import run_suite; run_suite({suite!r}, out={str(out)!r}, log_episodes=False)"
+    code = f"from eval.runner import run_suite; run_suite({suite!r}, out={str(out)!r}, log_episodes=False, workers=2)"
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[2],
                             stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
     while time.time() < deadline and len(read_results(out)) < 2:
         time.sleep(0.1)
     proc.send_signal(signal.SIGTERM)
+    at_stop = len(read_results(out))
     _, err = proc.communicate(timeout=300)
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
     timing = json.loads((out / "timing.json").read_text())
     finished = len(read_results(out))
+    assert finished >= at_stop  # nothing finished is lost; the episodes running at the stop are added
     assert timing["stopped"] == "KeyboardInterrupt" and timing["episodes_run"] == finished
     assert 2 <= finished < 12 and timing["episodes_left"] == 12 - finished
     assert json.loads((out / "manifest.json").read_text())["timings"]["stopped"] == "KeyboardInterrupt"
