@@ -7,7 +7,7 @@ import shutil
 from pathlib import Path
 
 from .plots import write_plots
-from .runner import read_results
+from .runner import ran_as_planned, read_results
 from .tables import write_tables
 
 __all__ = ["current_results", "write_report"]
@@ -17,10 +17,10 @@ def current_results(results: list[dict], jobs: list[dict]) -> tuple[list[dict], 
     """The results that belong to the plan: ``(kept, superseded, unplanned)``.
 
     A line whose policy or detector version differs from its planned episode's is of weights that
-    were retrained since; a resumed run stopped part-way still holds such lines for the episodes it
-    has not run again, and they must not fill its tables. A line no planned episode has (a policy
-    the suite no longer names) is left out too. Lines written before detector fingerprints existed
-    count as current, as they do for ``--resume``. Without a plan every line is kept.
+    were retrained since (:func:`~eval.runner.ran_as_planned`, the rule ``--resume`` follows); a resumed
+    run stopped part-way still holds such lines for the episodes it has not run again, and they must
+    not fill its tables. A line no planned episode has (a policy the suite no longer names) is left out
+    too. Without a plan every line is kept.
 
     :param results: per-episode records (``read_results``)
     :param jobs: the plan's episodes (``plan.json``'s ``jobs``)
@@ -33,8 +33,7 @@ def current_results(results: list[dict], jobs: list[dict]) -> tuple[list[dict], 
         job = planned.get(record["id"])
         if job is None:
             unplanned += 1
-        elif (record.get("policy_version", "") != job.get("policy_version", "")
-              or record.get("detector_version") not in (None, job.get("detector_version"))):
+        elif not ran_as_planned(record, job.get("policy_version", ""), job.get("detector_version")):
             superseded += 1
         else:
             kept.append(record)

@@ -29,7 +29,7 @@ from scenes.errors import UserError
 from .episode import EpisodeJob, run_episode
 from .suite import SuiteError, SuiteSpec, cell_scenario, expand_suite, load_suite
 
-__all__ = ["plan_jobs", "plan_run", "remaining", "read_results", "run_suite", "RunPlan", "RunError"]
+__all__ = ["plan_jobs", "plan_run", "remaining", "read_results", "ran_as_planned", "run_suite", "RunPlan", "RunError"]
 
 
 class RunError(UserError, RuntimeError):
@@ -87,6 +87,14 @@ def read_results(run_dir: Path | str) -> list[dict]:
         out.pop(record["id"], None)  # the last line of an id wins, in its own place in the order
         out[record["id"]] = record
     return list(out.values())
+
+
+def ran_as_planned(record: dict, policy_version: str, detector_version: Optional[str]) -> bool:
+    """Whether a result is of the weights its planned episode names: the same policy version and the
+    same detector version (a policy or detector retrained since makes it superseded). A result written
+    before detectors were fingerprinted counts as the current detector's."""
+    return (record.get("policy_version", "") == policy_version
+            and record.get("detector_version") in (None, detector_version))
 
 
 def _mend_torn_tail(path: Path) -> None:
@@ -266,11 +274,8 @@ def plan_run(suite_name: str, scale: str = "quick", out: Path | str = "runs/run"
     log_dir = run_dir / "episodes" if log_episodes else None
     jobs = plan_jobs(members, scale, detectors, policy, log_dir=log_dir, run_id=run_dir.name, log_sample=log_sample)
     previous = {r["id"]: r for r in read_results(run_dir)}
-    # done: the same episode by the same weights (a policy or detector retrained since has its episodes run
-    # again); a result written before detectors were fingerprinted counts as done by the current detector
-    done = {(r["id"], r.get("policy_version", ""), r.get("detector_version")) for r in previous.values()}
-    todo = [j for j in jobs if (j.id, j.policy_version, j.detector_version) not in done
-            and (j.id, j.policy_version, None) not in done]
+    # done: the same episode by the same weights; a policy or detector retrained since has its episodes run again
+    todo = [j for j in jobs if not (j.id in previous and ran_as_planned(previous[j.id], j.policy_version, j.detector_version))]
     # episode 0 of every cell, policy and detector first, then episode 1, ...: a run stopped part way
     # (a paper-scale run spans sessions) leaves every table at about the same n, not some tables full
     # and others empty
