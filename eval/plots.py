@@ -73,7 +73,10 @@ def table2_plot(results, out: Path) -> Path | None:
 
 
 def false_target_timeline(results, out: Path) -> Path | None:
-    res = sorted((r for r in results if r["suite"] == "false-target" and r["policy"] == "dqn" and "decoy_trace" in r), key=lambda r: r["id"])
+    res = sorted((r for r in results if r["suite"] == "false-target" and r["policy"] == "dqn" and "decoy_trace" in r),
+                 key=lambda r: (r["cell"], r["episode"]))
+    per_cell = 3  # the first few episodes of each decoy: at paper scale 30 a decoy would bury the curves
+    res = [r for r in res if sum(q["cell"] == r["cell"] for q in res[:res.index(r)]) < per_cell]
     if not res:
         return None
     plt = _plt()
