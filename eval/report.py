@@ -71,9 +71,17 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     planned = {j["id"] for j in plan_data.get("jobs", [])}
     finished = planned & {r["id"] for r in results}
     if planned and len(finished) < len(planned):
+        by_suite: dict[str, list[int]] = {}  # suite -> [finished, planned], in plan order
+        for job in plan_data["jobs"]:
+            counts = by_suite.setdefault(job["suite"], [0, 0])
+            counts[0] += job["id"] in finished
+            counts[1] += 1
+        done = [s for s, (k, n) in by_suite.items() if k == n]
+        partial = [f"`{s}` {k:,} of {n:,}" for s, (k, n) in by_suite.items() if k < n]
         lines += [f"**A partial run: {len(finished):,} of its {len(planned):,} planned episodes.** Episodes run "
-                  f"episode index first, so every table has about the same n (given in every cell); {resume} "
-                  "runs the rest.", ""]
+                  "episode index first, so the cells of a suite have about the same n (given in every cell). "
+                  + (f"Complete: {', '.join(f'`{s}`' for s in done)}. " if done else "")
+                  + f"Partial: {', '.join(partial)}. {resume} runs the rest.", ""]
     if superseded:
         lines += [f"**{superseded:,} superseded episodes left out:** their lines are of an older policy or detector "
                   f"version than the plan's (retrained since they ran); {resume} runs them again.", ""]

@@ -343,6 +343,7 @@ def test_the_report_of_a_partial_run_says_how_much_is_missing(tmp_path):
     path.write_text(path.read_text().splitlines(keepends=True)[0])  # as if stopped after one episode
     readme = (write_report(out, tmp_path / "half") / "README.md").read_text()
     assert "**A partial run: 1 of its 2 planned episodes.**" in readme and "--resume" in readme
+    assert "Partial: `distance` 1 of 2." in readme and "Complete:" not in readme  # names the unfinished suite
 
 
 def test_the_report_leaves_out_superseded_and_unplanned_lines(tmp_path):
