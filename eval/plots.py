@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from eval.tables import seed_of
+
 __all__ = ["write_plots"]
 
 
@@ -46,6 +48,22 @@ def confidence_curves(results, out: Path) -> Path | None:
     return _save(fig, out / "fig5_confidence_curves.png")
 
 
+def bar_policies(res) -> dict[str, list[str]]:
+    """Table 2 plot's bars -> the policies each pools: ``dqn`` pools its seeds (``dqn``, ``dqn-seed1``, ...),
+    as the tables' "dqn (N seeds)" rows do; each baseline is itself. Bars with no episode are left out."""
+    members = {p: sorted({r["policy"] for r in res if (seed_of(r["policy"])[0] if p == "dqn" else r["policy"]) == p})
+               for p in ("dqn", "oracle", "servo", "random", "static")}
+    return {p: m for p, m in members.items() if m}
+
+
+def false_target_sample(results, per_cell: int = 3) -> list[dict]:
+    """The first ``per_cell`` ``dqn`` episodes of each decoy, in episode order: at paper scale all 30 a decoy
+    would bury the curves."""
+    res = sorted((r for r in results if r["suite"] == "false-target" and r["policy"] == "dqn" and "decoy_trace" in r),
+                 key=lambda r: (r["cell"], r["episode"]))
+    return [r for i, r in enumerate(res) if sum(q["cell"] == r["cell"] for q in res[:i]) < per_cell]
+
+
 def table2_plot(results, out: Path) -> Path | None:
     suites = [s for s in ("distance", "speed") if any(r["suite"] == s for r in results)]
     if not suites:
@@ -58,12 +76,14 @@ def table2_plot(results, out: Path) -> Path | None:
         for r in sorted(res, key=lambda r: r["id"]):
             if r["cell"] not in cells:
                 cells.append(r["cell"])
-        pols = [p for p in ("dqn", "oracle", "servo", "random", "static") if any(r["policy"] == p for r in res)]
+        members = bar_policies(res)
+        pols = list(members)
         width = 0.8 / max(len(pols), 1)
         for i, p in enumerate(pols):
-            means = [np.mean([r["R_total"] for r in res if r["cell"] == c and r["policy"] == p] or [np.nan]) for c in cells]
-            stds = [np.std([r["R_total"] for r in res if r["cell"] == c and r["policy"] == p] or [np.nan]) for c in cells]
-            ax.bar(np.arange(len(cells)) + i * width, means, width, yerr=stds, label=p, capsize=2)
+            values = [[r["R_total"] for r in res if r["cell"] == c and r["policy"] in members[p]] or [np.nan] for c in cells]
+            label = f"{p} ({len(members[p])} seeds)" if len(members[p]) > 1 else p
+            ax.bar(np.arange(len(cells)) + i * width, [np.mean(v) for v in values], width,
+                   yerr=[np.std(v) for v in values], label=label, capsize=2)
         ax.axhline(285, color="k", ls="--", lw=0.8, label="goal 285")
         ax.set_xticks(np.arange(len(cells)) + width * (len(pols) - 1) / 2, cells, rotation=20)
         ax.set_ylabel("R_total")
@@ -73,10 +93,7 @@ def table2_plot(results, out: Path) -> Path | None:
 
 
 def false_target_timeline(results, out: Path) -> Path | None:
-    res = sorted((r for r in results if r["suite"] == "false-target" and r["policy"] == "dqn" and "decoy_trace" in r),
-                 key=lambda r: (r["cell"], r["episode"]))
-    per_cell = 3  # the first few episodes of each decoy: at paper scale 30 a decoy would bury the curves
-    res = [r for r in res if sum(q["cell"] == r["cell"] for q in res[:res.index(r)]) < per_cell]
+    res = false_target_sample(results)
     if not res:
         return None
     plt = _plt()

@@ -263,3 +263,14 @@ def test_cross_domain_table_compares_the_daylight_policy_with_the_all_conditions
     assert day[-2] == "+0.000 [+0.000, +0.000] (paired, n=3/3)" and day[-1].startswith("+0 pp")
     assert fog[-2].startswith("-0.367 [") and fog[-1].startswith("-67 pp [")
     assert "minus dqn" in t.notes[-1]
+
+
+def test_plots_pool_dqn_seeds_and_sample_a_few_decoy_episodes():
+    from eval.plots import bar_policies, false_target_sample
+
+    res = [_rec("distance", "far", p, 0) for p in ("dqn", "dqn-seed1", "dqn-no-rpos", "servo")]
+    assert bar_policies(res) == {"dqn": ["dqn", "dqn-seed1"], "servo": ["servo"]}
+    runs = [_rec("false-target", cell, "dqn", ep, decoy_trace=[0.8]) for ep in (10, 2, 0, 1) for cell in ("block", "cutout")]
+    runs.append(_rec("false-target", "block", "servo", 0, decoy_trace=[0.8]))
+    assert [(r["cell"], r["episode"]) for r in false_target_sample(runs)] == [
+        ("block", 0), ("block", 1), ("block", 2), ("cutout", 0), ("cutout", 1), ("cutout", 2)]
