@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from itertools import groupby
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +62,7 @@ def false_target_sample(results, per_cell: int = 3) -> list[dict]:
     would bury the curves."""
     res = sorted((r for r in results if r["suite"] == "false-target" and r["policy"] == "dqn" and "decoy_trace" in r),
                  key=lambda r: (r["cell"], r["episode"]))
-    return [r for i, r in enumerate(res) if sum(q["cell"] == r["cell"] for q in res[:i]) < per_cell]
+    return [r for _, runs in groupby(res, key=lambda r: r["cell"]) for r in list(runs)[:per_cell]]
 
 
 def table2_plot(results, out: Path) -> Path | None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections import Counter
 from pathlib import Path
 
 from .plots import write_plots
@@ -71,13 +72,10 @@ def write_report(run_dir: Path | str, out: Path | str) -> Path:
     planned = {j["id"] for j in plan_data.get("jobs", [])}
     finished = planned & {r["id"] for r in results}
     if planned and len(finished) < len(planned):
-        by_suite: dict[str, list[int]] = {}  # suite -> [finished, planned], in plan order
-        for job in plan_data["jobs"]:
-            counts = by_suite.setdefault(job["suite"], [0, 0])
-            counts[0] += job["id"] in finished
-            counts[1] += 1
-        done = [s for s, (k, n) in by_suite.items() if k == n]
-        partial = [f"`{s}` {k:,} of {n:,}" for s, (k, n) in by_suite.items() if k < n]
+        of_suite = Counter(j["suite"] for j in plan_data["jobs"])  # in plan order
+        run_of_suite = Counter(j["suite"] for j in plan_data["jobs"] if j["id"] in finished)
+        done = [s for s, n in of_suite.items() if run_of_suite[s] == n]
+        partial = [f"`{s}` {run_of_suite[s]:,} of {n:,}" for s, n in of_suite.items() if run_of_suite[s] < n]
         lines += [f"**A partial run: {len(finished):,} of its {len(planned):,} planned episodes.** Episodes run "
                   "episode index first, so the cells of a suite have about the same n (given in every cell). "
                   + (f"Complete: {', '.join(f'`{s}`' for s in done)}. " if done else "")

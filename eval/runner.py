@@ -277,8 +277,8 @@ def plan_run(suite_name: str, scale: str = "quick", out: Path | str = "runs/run"
     # done: the same episode by the same weights; a policy or detector retrained since has its episodes run again
     todo = [j for j in jobs if not (j.id in previous and ran_as_planned(previous[j.id], j.policy_version, j.detector_version))]
     # episode 0 of every cell, policy and detector first, then episode 1, ...: a run stopped part way
-    # (a paper-scale run spans sessions) leaves every table at about the same n, not some tables full
-    # and others empty
+    # (a paper-scale run spans sessions) leaves the cells of each suite at about the same n, not some
+    # cells full and others empty (a suite with more episodes than the others finishes last)
     todo.sort(key=lambda j: j.episode)  # stable: the plan's order within each episode index
     from harness.policies import stale_policy
 
