@@ -23,7 +23,8 @@ from scenes.spec import CameraSpec, random_scenario
 from .base import VEHICLE
 from .evaluate import _iou, confidence_by_height, save_figure
 
-__all__ = ["Condition", "CONDITIONS", "condition_curves", "condition_matches", "plot_condition_curves", "background_views", "background_false_positives",
+__all__ = ["Condition", "CONDITIONS", "condition_curves", "condition_matches", "plot_condition_curves", "background_views", "iter_background_views",
+           "BACKGROUND_COUNT_STREAM", "background_false_positives",
            "false_positive_sheet"]
 
 
@@ -116,19 +117,29 @@ def condition_matches(detectors: dict, n: int = 40, seed: int = 0, conditions=CO
     return out
 
 
-def background_views(n: int = 200, seed: int = 0, world=None) -> list[tuple]:
+#: the random stream :func:`background_views` draws the counted views from; hard-negative mining
+#: (:mod:`detectors.dataset`) draws from another, so a detector is never counted on views it trained on
+BACKGROUND_COUNT_STREAM = 99
+
+
+def background_views(n: int = 200, seed: int = 0, world=None, stream: int = BACKGROUND_COUNT_STREAM) -> list[tuple]:
     """Background-only views: the camera turned away from the target (1.5-8 fields of view), any time of
     day, weather and zoom; a view in which any object is still visible is dropped.
 
+    :param stream: which random stream of ``seed`` the views come from.
     :returns: ``[(scenario, rgb frame), ...]`` (fewer than ``n`` where views were dropped)
     """
+    return list(iter_background_views(n, seed, world, stream))
+
+
+def iter_background_views(n: int, seed: int = 0, world=None, stream: int = BACKGROUND_COUNT_STREAM):
+    """:func:`background_views` one ``(scenario, rgb frame)`` at a time, for more views than fit in memory."""
     from scenes.world import World
 
     camera = CameraSpec()
     world = world or World(camera)
-    views = []
     for i in tqdm(range(n), desc="background views", unit="view"):
-        rng = np.random.default_rng([seed, 99, i])
+        rng = np.random.default_rng([seed, stream, i])
         zoom = float(math.exp(rng.uniform(0.0, math.log(camera.zoom_max))))
         spec = random_scenario(rng, camera=camera, initial_zoom=zoom)
         hfov = camera.hfov_deg(zoom)
@@ -138,8 +149,7 @@ def background_views(n: int = 200, seed: int = 0, world=None) -> list[tuple]:
         spec = spec.model_copy(update={"initial_pan_deg": pan + away, "initial_tilt_deg": float(rng.uniform(-10, 8))})
         frame = world.initialize(spec)
         if not any(o.visible_fraction > 0 for o in frame.objects):
-            views.append((spec, frame.rgb))
-    return views
+            yield spec, frame.rgb
 
 
 def background_false_positives(detectors: dict, n: int = 200, seed: int = 0, score: float = 0.5, world=None,

@@ -4,11 +4,19 @@ Random time of day, weather, vehicle type, decoys, distance and zoom; boxes
 from the segmentation picture. Written in the YOLO layout
 (``images/{train,val}``, ``labels/{train,val}``, ``data.yaml``) plus COCO
 json for each split, so ultralytics and torchvision train from the same files.
+
+Hard-negative mining (``hard_negatives_of``): background-only views that a given
+detector puts a vehicle box on are added to the training split with no labels,
+so a fine-tune sees exactly the sky, facades and dark frames that model takes
+for cars, rather than more random background views (which dilute the small
+cars the premise needs).
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import itertools
 import json
 import math
 import shutil
@@ -24,9 +32,13 @@ from scenes.spec import DECOY_TYPES, ROUTE_DISTANCES_M, CameraSpec, DecoySpec, S
 from scenes.vehicles import build_model
 from scenes.world import Frame, World
 
-from .base import CLASS_NAMES
+from .base import CLASS_NAMES, VEHICLE, Detector, DetectorError
 
-__all__ = ["DatasetConfig", "render_dataset", "labels_of"]
+__all__ = ["DatasetConfig", "render_dataset", "labels_of", "mine_hard_negatives", "HARD_NEGATIVE_STREAM"]
+
+#: the random stream hard negatives are mined from: not :data:`detectors.curves.BACKGROUND_COUNT_STREAM`,
+#: so the views ``harness detectors false-positives`` counts stay unseen by a model trained on them
+HARD_NEGATIVE_STREAM = 98
 
 
 @dataclass
@@ -56,6 +68,16 @@ class DatasetConfig:
     decoy_beside_prob: float = 0.0
     """chance that a parked target has a decoy on its own road a few metres along, both in view: a real
     car's side beside the printed cut-out of one, which a detector that sees them apart confuses"""
+    hard_negatives_of: str = ""
+    """a detector entry (e.g. ``frcnn-onnx``) whose false alarms join the training split as images with no
+    labels: background-only views it puts a vehicle box on; ``""`` mines none"""
+    hard_negatives_weights: str = ""
+    """weights for ``hard_negatives_of`` (a candidate not yet shipped); ``""``: the entry's own"""
+    hard_negative_views: int = 3000
+    """background-only views rendered to mine from (drawn from :data:`HARD_NEGATIVE_STREAM` of ``seed``)"""
+    hard_negative_score: float = 0.3
+    """a view is kept when the detector's surest vehicle box on it scores this or more; below the 0.5 that
+    ``false-positives`` counts, so near misses are trained away too"""
 
 
 def labels_of(
@@ -117,8 +139,55 @@ def _decoy_beside(spec: ScenarioSpec, rng: np.random.Generator, cam: CameraSpec)
     return spec.model_copy(update={"decoys": [decoy], "initial_pan_deg": pan, "initial_tilt_deg": tilt, "initial_zoom": zoom})
 
 
+def mine_hard_negatives(detector: Detector, n: int, seed: int, score: float, world: World,
+                        batch: int = 32) -> tuple[list[np.ndarray], list[dict]]:
+    """Background-only views that ``detector`` puts a vehicle box of ``score`` or more on.
+
+    :param n: views to render (those with an object in sight are dropped, as in ``false-positives``).
+    :returns: the frames kept, and for each ``{"score", "hour", "weather", "zoom"}``.
+    """
+    from .curves import iter_background_views
+
+    frames, found = [], []
+    views = iter_background_views(n, seed, world, stream=HARD_NEGATIVE_STREAM)
+    while chunk := list(itertools.islice(views, batch)):
+        for (spec, rgb), dets in zip(chunk, detector.detect_batch([rgb for _, rgb in chunk])):
+            v = dets.of_class(VEHICLE)
+            if len(v) and v.scores.max() >= score:
+                frames.append(rgb)
+                found.append({"score": round(float(v.scores.max()), 3), "hour": round(spec.hour, 2), "weather": spec.weather_name,
+                              "zoom": round(spec.initial_zoom, 2)})
+    return frames, found
+
+
+def _mining_detector(cfg: DatasetConfig) -> tuple[Detector | None, dict]:
+    """The detector ``cfg`` mines with, built before any rendering so a bad name fails at once."""
+    if not cfg.hard_negatives_of:
+        if cfg.hard_negatives_weights:
+            raise DetectorError("--hard-negatives-weights needs --hard-negatives-of (the detector entry they are for)")
+        return None, {}
+    from .registry import detector_version, make_detector
+
+    if cfg.hard_negative_views < 1:
+        raise DetectorError(f"--hard-negative-views must be 1 or more, not {cfg.hard_negative_views}")
+    if cfg.hard_negatives_weights:
+        w = Path(cfg.hard_negatives_weights)
+        if not w.is_file():
+            raise DetectorError(f"--hard-negatives-weights {w}: no such file")
+        det = make_detector(cfg.hard_negatives_of, weights=str(w))
+        version = hashlib.sha256(w.read_bytes()).hexdigest()[:12]
+    else:
+        det = make_detector(cfg.hard_negatives_of)
+        version = detector_version(cfg.hard_negatives_of)
+    return det, {"detector": cfg.hard_negatives_of, "detector_version": version}
+
+
 def render_dataset(cfg: DatasetConfig, world: World | None = None) -> Path:
-    """Render the data set described by ``cfg``; returns the ``data.yaml`` path."""
+    """Render the data set described by ``cfg``; returns the ``data.yaml`` path.
+
+    Nothing at ``cfg.out`` is touched until the whole set is written (it is rendered beside it, then swapped in).
+    """
+    miner, mined_meta = _mining_detector(cfg)
     out = Path(cfg.out)
     tmp = out.with_name(out.name + ".partial")
     if tmp.exists():
@@ -148,12 +217,24 @@ def render_dataset(cfg: DatasetConfig, world: World | None = None) -> Path:
                 stats[CLASS_NAMES[cls]] += 1
             (tmp / "labels" / split / f"{name}.txt").write_text("\n".join(lines) + ("\n" if lines else ""))
             stats["images"] += 1
+        if split == "train" and miner is not None:
+            frames, found = mine_hard_negatives(miner, cfg.hard_negative_views, cfg.seed, cfg.hard_negative_score, world)
+            for k, rgb in enumerate(frames):
+                name = f"train_hardneg_{k:06d}"
+                cv2.imwrite(str(tmp / "images" / split / f"{name}.jpg"), rgb[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 92])
+                (tmp / "labels" / split / f"{name}.txt").write_text("")
+                coco["images"].append({"id": n + k, "file_name": f"images/{split}/{name}.jpg", "width": rgb.shape[1],
+                                       "height": rgb.shape[0]})
+            stats["images"] += len(frames)
+            stats["hard_negatives"] = len(frames)
+            mined_meta["views"] = found
         (tmp / f"coco_{split}.json").write_text(json.dumps(coco))
     (tmp / "data.yaml").write_text(
         f"path: {out.resolve()}\ntrain: images/train\nval: images/val\nnames:\n"
         + "".join(f"  {i}: {c}\n" for i, c in enumerate(CLASS_NAMES))
     )
-    (tmp / "dataset.json").write_text(json.dumps({"config": asdict(cfg), "counts": stats}, indent=2))
+    meta = {"config": asdict(cfg), "counts": stats} | ({"hard_negatives": mined_meta} if miner is not None else {})
+    (tmp / "dataset.json").write_text(json.dumps(meta, indent=2))
     if out.exists():
         shutil.rmtree(out)
     tmp.rename(out)

@@ -120,14 +120,25 @@ def detectors_dataset(
         0.0, min=0.0, max=1.0, help="share of parked-target views with a decoy beside the vehicle on its road, both in view"
     ),
     zoom_max: float = typer.Option(6.0, min=1.0, help="largest zoom drawn (the env's camera reaches 10)"),
+    hard_negatives_of: str = typer.Option(
+        "", help="a detector entry (e.g. frcnn-onnx): add the background-only views it puts a vehicle box on to the "
+        "training split, unlabelled (hard-negative mining)"
+    ),
+    hard_negatives_weights: Optional[Path] = typer.Option(None, help="weights for --hard-negatives-of (default: the entry's own)"),
+    hard_negative_views: int = typer.Option(3000, min=1, help="background-only views to mine from"),
+    hard_negative_score: float = typer.Option(0.3, min=0.0, max=1.0, help="keep a view whose surest vehicle box scores this or more"),
 ) -> None:
     """Render a labelled data set (YOLO txt + COCO json) from the simulated world."""
     from detectors.dataset import DatasetConfig, render_dataset
 
     path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height,
                                         background_prob=background, decoy_beside_prob=decoy_beside,
-                                        zoom_max=zoom_max))
-    Console().print(f"wrote {path}")
+                                        zoom_max=zoom_max, hard_negatives_of=hard_negatives_of,
+                                        hard_negatives_weights=str(hard_negatives_weights or ""),
+                                        hard_negative_views=hard_negative_views, hard_negative_score=hard_negative_score))
+    counts = json.loads((path.parent / "dataset.json").read_text())["counts"]
+    mined = f", {counts['hard_negatives']} of them mined hard negatives" if "hard_negatives" in counts else ""
+    Console().print(f"wrote {path}: {counts['images']} images{mined}")
 
 
 #: the detectors the project trains and ships weights for, as the env runs them (ONNX Runtime)

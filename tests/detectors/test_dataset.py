@@ -1,9 +1,27 @@
 """How the data set draws its views (the rendering layout is tested in test_training)."""
 
-import numpy as np
+import json
 
-from detectors.dataset import DatasetConfig, _scenario, labels_of
+import numpy as np
+import pytest
+
+from detectors import registry
+from detectors.base import DetectorError, Detections, Detector
+from detectors.curves import background_views, iter_background_views
+from detectors.dataset import HARD_NEGATIVE_STREAM, DatasetConfig, _scenario, labels_of, render_dataset
 from scenes.spec import CameraSpec
+
+
+class _WholeFrame(Detector):
+    """Says 'vehicle' over the whole frame with one score: a detector that fires on every background view."""
+
+    def __init__(self, score: float):
+        super().__init__(0.05, "cpu")
+        self.score = score
+
+    def _detect_batch(self, frames):
+        h, w = frames[0].shape[:2]
+        return [Detections(np.array([[0, 0, w, h]], np.float32), np.array([self.score]), np.array([0])) for _ in frames]
 
 
 def test_decoy_beside_puts_both_on_one_road_in_view(world):
@@ -20,3 +38,42 @@ def test_decoy_beside_puts_both_on_one_road_in_view(world):
         seen += classes == [0, 1]
     assert seen >= 5, f"vehicle and decoy both labelled in only {seen} views"
 
+
+
+def test_hard_negatives_join_the_training_split_unlabelled(world, tmp_path, monkeypatch):
+    for name, score in (("fires-sure", 0.9), ("fires-unsure", 0.2)):
+        monkeypatch.setitem(registry._REGISTRY, name, registry.DetectorEntry("tests.detectors.test_dataset:_WholeFrame", {"score": score}))
+    out = tmp_path / "ds"
+    render_dataset(DatasetConfig(out=str(out), train=2, val=1, seed=7, hard_negatives_of="fires-sure", hard_negative_views=4),
+                   world=world)
+    meta = json.loads((out / "dataset.json").read_text())
+    mined = sorted((out / "images" / "train").glob("train_hardneg_*.jpg"))
+    assert 1 <= len(mined) <= 4  # views with an object still in sight are dropped
+    assert meta["counts"]["hard_negatives"] == len(mined) and meta["counts"]["images"] == 3 + len(mined)
+    assert all((out / "labels" / "train" / f"{p.stem}.txt").read_text() == "" for p in mined)
+    coco = json.loads((out / "coco_train.json").read_text())
+    assert len(coco["images"]) == 2 + len(mined) == len({im["id"] for im in coco["images"]})
+    assert meta["hard_negatives"]["detector"] == "fires-sure" and [v["score"] for v in meta["hard_negatives"]["views"]] == [0.9] * len(mined)
+    assert not list((out / "images" / "val").glob("*hardneg*"))  # validation stays as drawn
+    # a detector below the score mines nothing; the set is replaced whole
+    render_dataset(DatasetConfig(out=str(out), train=2, val=1, seed=7, hard_negatives_of="fires-unsure", hard_negative_views=4),
+                   world=world)
+    assert not list((out / "images" / "train").glob("train_hardneg_*"))
+    assert json.loads((out / "dataset.json").read_text())["counts"]["hard_negatives"] == 0
+
+
+def test_mined_views_are_not_the_views_false_positives_counts(world):
+    counted = {spec.hour for spec, _ in background_views(3, seed=0, world=world)}
+    mined = {spec.hour for spec, _ in iter_background_views(3, seed=0, world=world, stream=HARD_NEGATIVE_STREAM)}
+    assert counted and mined and counted.isdisjoint(mined)
+
+
+def test_an_unknown_mining_detector_fails_before_anything_is_written(tmp_path):
+    out = tmp_path / "ds"
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier set")
+    with pytest.raises(DetectorError, match="did you mean 'frcnn-onnx'"):
+        render_dataset(DatasetConfig(out=str(out), hard_negatives_of="frcnn-onx"))
+    with pytest.raises(DetectorError, match="needs --hard-negatives-of"):
+        render_dataset(DatasetConfig(out=str(out), hard_negatives_weights="x.onnx"))
+    assert (out / "keep.txt").read_text() == "earlier set" and not (tmp_path / "ds.partial").exists()
