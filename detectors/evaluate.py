@@ -17,7 +17,7 @@ import numpy as np
 
 from .base import DECOY, VEHICLE, Detections, Detector
 
-__all__ = ["ValSample", "load_split", "evaluate", "confidence_by_height", "plot_confidence_curves", "plot_shipped_curves", "save_figure", "HEIGHT_BINS"]
+__all__ = ["ValSample", "load_split", "evaluate", "validation_summary", "SUMMARY_BINS", "confidence_by_height", "plot_confidence_curves", "plot_shipped_curves", "save_figure", "HEIGHT_BINS"]
 
 #: pixel-height bins of the confidence curve
 HEIGHT_BINS = (0, 6, 10, 16, 24, 32, 48, 64, 96, 1000)
@@ -88,6 +88,42 @@ def evaluate(detector: Detector, samples: list[ValSample], batch: int = 8) -> di
         "map50_vehicle": float(per_class.get(VEHICLE, res["map_50"])),
         "map50_decoy": float(per_class.get(DECOY, float("nan"))),
         "matches": matches,
+    }
+
+
+def _surest(d: Detections) -> float:
+    return float(d.scores.max()) if len(d) else 0.0
+
+
+#: the pixel heights :func:`validation_summary` reports median confidence over: far cars at zoom 1, the
+#: expected size a_e (about 30 px), and a car zoomed in
+SUMMARY_BINS = ((16, 24), (24, 32), (32, 48), (48, 1000))
+
+
+def validation_summary(detector: Detector, samples: list[ValSample], score: float = 0.5) -> dict:
+    """What a candidate is judged by before it ships, on one labelled split.
+
+    :returns: ``{"map50_vehicle", "map50_decoy", "decoys_as_vehicle", "background_images_with_vehicle",
+        "median_confidence": {"16-24 px": .., ...}, "objects": {"vehicle": n, "decoy": n}}``: the share of decoys
+        with a ``vehicle`` box of ``score`` or more on them, the share of images with no object that get one, and
+        the median vehicle confidence on real vehicles per height bin (``None`` for an empty bin).
+    """
+    ev = evaluate(detector, samples)
+    m = np.array([(c, h, conf) for c, h, conf in ev["matches"]], float).reshape(-1, 3)
+    vehicles, decoys = m[m[:, 0] == VEHICLE], m[m[:, 0] == DECOY]
+    empty = [s for s in samples if len(s.boxes) == 0]
+    fired = sum(_surest(d.of_class(VEHICLE)) >= score for d in detector.detect_batch([s.image for s in empty])) if empty else 0
+    medians = {}
+    for lo, hi in SUMMARY_BINS:
+        sel = vehicles[(vehicles[:, 1] >= lo) & (vehicles[:, 1] < hi), 2]
+        medians[f"{lo}-{hi} px" if hi < 1000 else f"{lo}+ px"] = round(float(np.median(sel)), 3) if len(sel) else None
+    return {
+        "map50_vehicle": round(ev["map50_vehicle"], 4),
+        "map50_decoy": round(ev["map50_decoy"], 4),
+        "decoys_as_vehicle": round(float((decoys[:, 2] >= score).mean()), 3) if len(decoys) else None,
+        "background_images_with_vehicle": round(fired / len(empty), 3) if empty else None,
+        "median_confidence": medians,
+        "objects": {"vehicle": len(vehicles), "decoy": len(decoys), "background_images": len(empty)},
     }
 
 

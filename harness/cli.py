@@ -243,6 +243,46 @@ def detectors_false_positives(
     _print_false_positives(background, out, score)
 
 
+@detectors_app.command("evaluate")
+def detectors_evaluate(
+    data: Path = typer.Option(..., help="a rendered data set (harness detectors dataset --out DIR)"),
+    detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),
+    weights: Optional[Path] = typer.Option(None, help="weights for the one --detector given (a candidate not yet shipped)"),
+    split: str = typer.Option("val", help="val or train"),
+    out: Optional[Path] = typer.Option(None, help="write the figures here as JSON too"),
+) -> None:
+    """Compare detectors on a labelled split: mAP@0.5, decoys taken for vehicles, median confidence by size."""
+    from detectors.evaluate import load_split, validation_summary
+    from detectors.registry import make_detector
+
+    names = detector or list(_SHIPPED_DETECTORS)
+    if weights is not None and len(names) != 1:
+        raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
+    if weights is not None and not weights.is_file():
+        raise UserError(f"--weights {weights}: no such file")
+    if split not in ("val", "train"):
+        raise UserError(f"--split must be val or train, not {split!r}")
+    if not (data / "images" / split).is_dir():
+        raise UserError(f"no {split} split at {data}: render one with `harness detectors dataset --out {data}`")
+    dets = {name: make_detector(name, **({"weights": str(weights)} if weights else {})) for name in names}  # DetectorError: exit 2
+    samples = load_split(data, split)
+    summary = {name: validation_summary(det, samples) for name, det in dets.items()}
+    bins = list(next(iter(summary.values()))["median_confidence"])
+    table = Table(title=f"{data} ({split}, {len(samples)} images)")
+    for col in ("detector", "mAP@0.5 vehicle", "decoy", "decoys as vehicle (0.5+)", "empty images with a vehicle box",
+                *(f"median conf {b}" for b in bins)):
+        table.add_column(col)
+    fmt = lambda v, pct=False: "-" if v is None else (f"{v:.1%}" if pct else f"{v:.3f}")  # noqa: E731
+    for name, r in summary.items():
+        table.add_row(name, fmt(r["map50_vehicle"]), fmt(r["map50_decoy"]), fmt(r["decoys_as_vehicle"], True),
+                      fmt(r["background_images_with_vehicle"], True), *(fmt(r["median_confidence"][b]) for b in bins))
+    Console().print(table)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"data": str(data), "split": split, "weights": str(weights) if weights else None,
+                                   "summary": summary}, indent=1))
+
+
 @detectors_app.command("list")
 def detectors_list() -> None:
     """The registered detectors and whether their weights are shipped."""

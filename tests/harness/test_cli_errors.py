@@ -17,6 +17,16 @@ def _fails_with(capsys, argv, *words):
     return text
 
 
+def test_data_set_commands_check_their_inputs(capsys, tmp_path):
+    _fails_with(capsys, ["detectors", "dataset", "--out", str(tmp_path / "ds"), "--hard-negatives-of", "frcnn-onx"],
+                "unknown detector", "did you mean 'frcnn-onnx'")
+    _fails_with(capsys, ["detectors", "evaluate", "--data", str(tmp_path / "none")], "no val split", "none")
+    _fails_with(capsys, ["detectors", "evaluate", "--data", str(tmp_path), "--split", "test"], "--split must be val or train")
+    _fails_with(capsys, ["detectors", "evaluate", "--data", str(tmp_path), "--weights", str(tmp_path / "w.onnx")],
+                "exactly one --detector")
+    assert not (tmp_path / "ds").exists()
+
+
 def test_unknown_detector(capsys, tmp_path):
     _fails_with(capsys, ["run", "smoke", "--detectors", "yolo9000", "--out", str(tmp_path / "r")], "unknown detector", "yolo9000")
     _fails_with(capsys, ["train", "detector=yolo9000", f"out={tmp_path / 't'}"], "unknown detector")
