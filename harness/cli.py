@@ -268,10 +268,10 @@ def detectors_evaluate(
     samples = load_split(data, split)
     summary = {name: validation_summary(det, samples) for name, det in dets.items()}
     bins = list(next(iter(summary.values()))["median_confidence"])
-    table = Table(title=f"{data} ({split}, {len(samples)} images)")
-    for col in ("detector", "mAP@0.5 vehicle", "decoy", "decoys as vehicle (0.5+)", "empty images with a vehicle box",
-                *(f"median conf {b}" for b in bins)):
-        table.add_column(col)
+    table = Table(title=f"{data} ({split}, {len(samples)} images)",
+                  caption="mAP@0.5 by class; decoys and empty images with a vehicle box of 0.5+; median vehicle confidence by height")
+    for col in ("detector", "mAP veh", "mAP decoy", "decoys as veh", "empty as veh", *bins):
+        table.add_column(col, no_wrap=col == "detector")
     fmt = lambda v, pct=False: "-" if v is None else (f"{v:.1%}" if pct else f"{v:.3f}")  # noqa: E731
     for name, r in summary.items():
         table.add_row(name, fmt(r["map50_vehicle"]), fmt(r["map50_decoy"]), fmt(r["decoys_as_vehicle"], True),
