@@ -104,7 +104,7 @@ def validation_summary(detector: Detector, samples: list[ValSample], score: floa
     """What a candidate is judged by before it ships, on one labelled split.
 
     :returns: ``{"map50_vehicle", "map50_decoy", "decoys_as_vehicle", "background_images_with_vehicle",
-        "median_confidence": {"16-24 px": .., ...}, "objects": {"vehicle": n, "decoy": n}}``: the share of decoys
+        "median_confidence": {"16-24 px": .., ...}, "objects": {"vehicle": n, "decoy": n, "background_images": n}}``: the share of decoys
         with a ``vehicle`` box of ``score`` or more on them, the share of images with no labelled object that get one
         (background views, and objects too small, hidden or fogged to label), and
         the median vehicle confidence on real vehicles per height bin (``None`` for an empty bin).
