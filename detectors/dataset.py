@@ -15,7 +15,6 @@ cars the premise needs).
 from __future__ import annotations
 
 import functools
-import hashlib
 import itertools
 import json
 import math
@@ -166,7 +165,7 @@ def _mining_detector(cfg: DatasetConfig) -> tuple[Detector | None, dict]:
         if cfg.hard_negatives_weights:
             raise DetectorError("--hard-negatives-weights needs --hard-negatives-of (the detector entry they are for)")
         return None, {}
-    from .registry import detector_version, make_detector
+    from .registry import detector_version, make_detector, weights_fingerprint
 
     if cfg.hard_negative_views < 1:
         raise DetectorError(f"--hard-negative-views must be 1 or more, not {cfg.hard_negative_views}")
@@ -175,7 +174,7 @@ def _mining_detector(cfg: DatasetConfig) -> tuple[Detector | None, dict]:
         if not w.is_file():
             raise DetectorError(f"--hard-negatives-weights {w}: no such file")
         det = make_detector(cfg.hard_negatives_of, weights=str(w))
-        version = hashlib.sha256(w.read_bytes()).hexdigest()[:12]
+        version = weights_fingerprint(w)
     else:
         det = make_detector(cfg.hard_negatives_of)
         version = detector_version(cfg.hard_negatives_of)

@@ -59,14 +59,15 @@ def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def evaluate(detector: Detector, samples: list[ValSample], batch: int = 8) -> dict:
     """mAP@0.5 per class (torchmetrics) and per-object matched confidences.
 
-    :returns: ``{"map50": .., "map50_vehicle": .., "map50_decoy": .., "matches": [(class, height, vehicle_conf), ...]}``
-        where ``vehicle_conf`` is the best ``vehicle`` score overlapping the object (IoU >= 0.3), 0 if none.
+    :returns: ``{"map50": .., "map50_vehicle": .., "map50_decoy": .., "matches": [(class, height, vehicle_conf), ...],
+        "surest_vehicle": [score per sample]}`` where ``vehicle_conf`` is the best ``vehicle`` score overlapping the
+        object (IoU >= 0.3), 0 if none, and ``surest_vehicle`` each image's best ``vehicle`` score anywhere, 0 if none.
     """
     import torch
     from torchmetrics.detection import MeanAveragePrecision
 
     metric = MeanAveragePrecision(iou_type="bbox", iou_thresholds=[0.5], class_metrics=True, backend="pycocotools")
-    matches = []
+    matches, surest = [], []
     for i in range(0, len(samples), batch):
         chunk = samples[i : i + batch]
         dets: list[Detections] = detector.detect_batch([s.image for s in chunk])
@@ -75,6 +76,7 @@ def evaluate(detector: Detector, samples: list[ValSample], batch: int = 8) -> di
             preds.append({"boxes": torch.from_numpy(d.boxes), "scores": torch.from_numpy(d.scores), "labels": torch.from_numpy(d.class_ids)})
             targets.append({"boxes": torch.from_numpy(s.boxes), "labels": torch.from_numpy(s.labels)})
             v = d.of_class(VEHICLE)
+            surest.append(_surest(v))
             ious = _iou(s.boxes, v.boxes) if len(v) and len(s.boxes) else np.zeros((len(s.boxes), 0))
             for j in range(len(s.boxes)):
                 ok = ious[j] >= 0.3 if ious.shape[1] else np.zeros(0, bool)
@@ -88,6 +90,7 @@ def evaluate(detector: Detector, samples: list[ValSample], batch: int = 8) -> di
         "map50_vehicle": float(per_class.get(VEHICLE, res["map_50"])),
         "map50_decoy": float(per_class.get(DECOY, float("nan"))),
         "matches": matches,
+        "surest_vehicle": surest,
     }
 
 
@@ -112,8 +115,7 @@ def validation_summary(detector: Detector, samples: list[ValSample], score: floa
     ev = evaluate(detector, samples)
     m = np.array([(c, h, conf) for c, h, conf in ev["matches"]], float).reshape(-1, 3)
     vehicles, decoys = m[m[:, 0] == VEHICLE], m[m[:, 0] == DECOY]
-    empty = [s for s in samples if len(s.boxes) == 0]
-    fired = sum(_surest(d.of_class(VEHICLE)) >= score for d in detector.detect_batch([s.image for s in empty])) if empty else 0
+    on_empty = [conf for s, conf in zip(samples, ev["surest_vehicle"]) if len(s.boxes) == 0]
     medians = {}
     for lo, hi in SUMMARY_BINS:
         sel = vehicles[(vehicles[:, 1] >= lo) & (vehicles[:, 1] < hi), 2]
@@ -122,9 +124,9 @@ def validation_summary(detector: Detector, samples: list[ValSample], score: floa
         "map50_vehicle": round(ev["map50_vehicle"], 4),
         "map50_decoy": round(ev["map50_decoy"], 4),
         "decoys_as_vehicle": round(float((decoys[:, 2] >= score).mean()), 3) if len(decoys) else None,
-        "background_images_with_vehicle": round(fired / len(empty), 3) if empty else None,
+        "background_images_with_vehicle": round(sum(c >= score for c in on_empty) / len(on_empty), 3) if on_empty else None,
         "median_confidence": medians,
-        "objects": {"vehicle": len(vehicles), "decoy": len(decoys), "background_images": len(empty)},
+        "objects": {"vehicle": len(vehicles), "decoy": len(decoys), "background_images": len(on_empty)},
     }
 
 

@@ -103,20 +103,25 @@ def _weights_path(weights: Any) -> Path:
     return w if w.is_absolute() or w.exists() else WEIGHTS_DIR / w
 
 
+def weights_fingerprint(path: Path | str) -> str:
+    """First 12 hex digits of the SHA-256 of a weights file; ``""`` if there is no such file."""
+    import hashlib
+
+    path = Path(path)
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
+
+
 def detector_version(name: str) -> str:
     """A registered detector's weights fingerprint (first 12 hex digits of the SHA-256 of its weights file).
 
     ``""`` for an entry without a weights file. Results carry it, so a resumed run re-runs the
     episodes of a detector retrained since. An entry with ``version_of`` takes that file's fingerprint.
     """
-    import hashlib
-
     entry = get_entry(name)
     weights = entry.version_of or entry.kwargs.get("weights")
     if weights is None:
         return ""
-    path = _weights_path(weights)
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
+    return weights_fingerprint(_weights_path(weights))
 
 
 def make_detector(name: str, **overrides: Any):

@@ -215,6 +215,19 @@ def detectors_response(
     Console().print(f"wrote {path} and {figure} ({detector} {table.detector_version})")
 
 
+def _measured_detectors(names: Optional[list[str]], weights: Optional[Path]) -> dict:
+    """The detectors a measuring command runs: the named ones (default: the three shipped), or one with candidate weights."""
+    from detectors.registry import make_detector
+
+    names = names or list(_SHIPPED_DETECTORS)
+    if weights is not None:
+        if len(names) != 1:
+            raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
+        if not weights.is_file():
+            raise UserError(f"--weights {weights}: no such file")
+    return {name: make_detector(name, **({"weights": str(weights)} if weights else {})) for name in names}  # DetectorError: exit 2
+
+
 @detectors_app.command("false-positives")
 def detectors_false_positives(
     detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),
@@ -227,15 +240,8 @@ def detectors_false_positives(
 ) -> None:
     """Count vehicle boxes on background-only views (sky, buildings, trees, road), and show the views each detector fired on."""
     from detectors.curves import background_false_positives
-    from detectors.registry import make_detector
 
-    names = detector or list(_SHIPPED_DETECTORS)
-    if weights is not None:
-        if len(names) != 1:
-            raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
-        if not weights.is_file():
-            raise UserError(f"--weights {weights}: no such file")
-    dets = {name: make_detector(name, **({"weights": str(weights)} if weights else {})) for name in names}  # DetectorError: exit 2
+    dets = _measured_detectors(detector, weights)
     background = background_false_positives(dets, n=n, seed=seed, score=score, sheet_dir=out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps({"n": n, "seed": seed, "score": score, "weights": str(weights) if weights else None,
@@ -253,18 +259,12 @@ def detectors_evaluate(
 ) -> None:
     """Compare detectors on a labelled split: mAP@0.5, decoys taken for vehicles, median confidence by size."""
     from detectors.evaluate import load_split, validation_summary
-    from detectors.registry import make_detector
 
-    names = detector or list(_SHIPPED_DETECTORS)
-    if weights is not None and len(names) != 1:
-        raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
-    if weights is not None and not weights.is_file():
-        raise UserError(f"--weights {weights}: no such file")
+    dets = _measured_detectors(detector, weights)
     if split not in ("val", "train"):
         raise UserError(f"--split must be val or train, not {split!r}")
     if not (data / "images" / split).is_dir():
         raise UserError(f"no {split} split at {data}: render one with `harness detectors dataset --out {data}`")
-    dets = {name: make_detector(name, **({"weights": str(weights)} if weights else {})) for name in names}  # DetectorError: exit 2
     samples = load_split(data, split)
     summary = {name: validation_summary(det, samples) for name, det in dets.items()}
     bins = list(next(iter(summary.values()))["median_confidence"])
