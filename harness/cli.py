@@ -215,16 +215,21 @@ def detectors_response(
     Console().print(f"wrote {path} and {figure} ({detector} {table.detector_version})")
 
 
-def _measured_detectors(names: Optional[list[str]], weights: Optional[Path]) -> dict:
+def _measured_names(names: Optional[list[str]], weights: Optional[Path]) -> list[str]:
     """The detectors a measuring command runs: the named ones (default: the three shipped), or one with candidate weights."""
-    from detectors.registry import make_detector
-
     names = names or list(_SHIPPED_DETECTORS)
     if weights is not None:
         if len(names) != 1:
             raise UserError(f"--weights needs exactly one --detector (got {len(names)}: {', '.join(names)})")
         if not weights.is_file():
             raise UserError(f"--weights {weights}: no such file")
+    return names
+
+
+def _make_measured(names: list[str], weights: Optional[Path]) -> dict:
+    """Build the detectors ``_measured_names`` checked (loading models: after every cheaper check)."""
+    from detectors.registry import make_detector
+
     return {name: make_detector(name, **({"weights": str(weights)} if weights else {})) for name in names}  # DetectorError: exit 2
 
 
@@ -241,7 +246,7 @@ def detectors_false_positives(
     """Count vehicle boxes on background-only views (sky, buildings, trees, road), and show the views each detector fired on."""
     from detectors.curves import background_false_positives
 
-    dets = _measured_detectors(detector, weights)
+    dets = _make_measured(_measured_names(detector, weights), weights)
     background = background_false_positives(dets, n=n, seed=seed, score=score, sheet_dir=out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps({"n": n, "seed": seed, "score": score, "weights": str(weights) if weights else None,
@@ -260,11 +265,12 @@ def detectors_evaluate(
     """Compare detectors on a labelled split: mAP@0.5, decoys taken for vehicles, median confidence by size."""
     from detectors.evaluate import load_split, validation_summary
 
-    dets = _measured_detectors(detector, weights)
+    names = _measured_names(detector, weights)
     if split not in ("val", "train"):
         raise UserError(f"--split must be val or train, not {split!r}")
     if not (data / "images" / split).is_dir():
         raise UserError(f"no {split} split at {data}: render one with `harness detectors dataset --out {data}`")
+    dets = _make_measured(names, weights)
     samples = load_split(data, split)
     summary = {name: validation_summary(det, samples) for name, det in dets.items()}
     bins = list(next(iter(summary.values()))["median_confidence"])
