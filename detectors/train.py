@@ -5,13 +5,14 @@ checkpoints under ``runs/detectors/NAME``, validation mAP@0.5 with
 torchmetrics, a confidence-against-height plot, ONNX export, and a card
 (``detectors/weights/NAME.json``) recording the command, seed, data-set
 size, time taken and the validation figures beside the shipped weights.
+A run trained with ``install=False`` is a candidate, shipped later by
+:mod:`detectors.ship` (``harness detectors ship``) with what was measured on it.
 """
 
 from __future__ import annotations
 
 import json
 import platform
-import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
@@ -142,15 +143,18 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         "val_map50_vehicle": round(ev["map50_vehicle"], 4),
         "val_map50_decoy": round(ev["map50_decoy"], 4),
         "confidence_by_height": curve,
+        # so that `harness detectors ship` finds what to copy, relative to the run folder
+        "files": {"weights": _relative(weights, run_dir), "onnx": _relative(onnx_path, run_dir)},
     }
     (run_dir / "card.json").write_text(json.dumps(card, indent=2))
     if cfg.install:
-        WEIGHTS_DIR.mkdir(exist_ok=True)
-        shutil.copy2(weights, WEIGHTS_DIR / f"{cfg.name}.pt")
-        shutil.copy2(onnx_path, WEIGHTS_DIR / f"{cfg.name}.onnx")
-        (WEIGHTS_DIR / f"{cfg.name}.json").write_text(json.dumps(card, indent=2))
-        shutil.copy2(plot, WEIGHTS_DIR / f"{cfg.name}_confidence_vs_height.png")
-        from .evaluate import plot_shipped_curves
+        from .ship import RunFiles, install
 
-        plot_shipped_curves(WEIGHTS_DIR)
+        run = RunFiles(card, Path(weights), Path(onnx_path), Path(plot))
+        install(cfg.name, run, card | {"version": run.version, "installed": f"by {card['command']}"}, WEIGHTS_DIR)
     return card
+
+
+def _relative(path: Path | str, root: Path) -> str:
+    path = Path(path)
+    return str(path.relative_to(root)) if path.is_relative_to(root) else str(path.resolve())

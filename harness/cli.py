@@ -380,6 +380,62 @@ def detectors_train(
                     f"trained in {card['train_seconds'] / 60:.1f} min")
 
 
+@detectors_app.command("ship")
+def detectors_ship(
+    name: str = typer.Argument(..., help="yolov8n, ssdlite, frcnn or yolox-nano"),
+    run_dir: Path = typer.Option(..., "--run", help="the training run to ship: OUT/NAME of `harness detectors train NAME --out OUT --no-install`"),
+    evaluate: Optional[list[Path]] = typer.Option(None, help="JSON of `harness detectors evaluate --weights W --out PATH` on this run's weights"),
+    false_positives: Optional[list[Path]] = typer.Option(None, help="folder of `harness detectors false-positives --weights W --out DIR` on this run's weights"),
+    premise: Optional[list[Path]] = typer.Option(None, help="a premise run folder: its episodes of this run's weights (ship first, then `harness run premise --resume`)"),
+) -> None:
+    """Ship a training run's weights and card into detectors/weights/, with the figures measured on them.
+
+    Ship again once more is measured (the premise suite runs on shipped weights only): the figures a card of
+    the same version holds are kept, those given again replaced."""
+    from detectors.registry import WEIGHTS_DIR
+    from detectors.ship import evaluation_figures, false_positive_figures, install, run_files
+
+    run = run_files(name, run_dir)
+    measured = {"evaluate": {str(p): evaluation_figures(p, run) for p in evaluate or []},
+                "false_positives": {str(p): false_positive_figures(p, run) for p in false_positives or []},
+                "premise": {str(p): _premise_figures(p, run.version) for p in premise or []}}
+    shipped_path = WEIGHTS_DIR / f"{name}.json"
+    shipped = json.loads(shipped_path.read_text()) if shipped_path.is_file() else {}
+    if shipped.get("version") == run.version:  # a second ship of the same weights adds to what was measured
+        measured = {kind: shipped.get("measured", {}).get(kind, {}) | figures for kind, figures in measured.items()}
+    command = " ".join([f"harness detectors ship {name} --run {run_dir}", *(f"--evaluate {p}" for p in evaluate or []),
+                        *(f"--false-positives {p}" for p in false_positives or []), *(f"--premise {p}" for p in premise or [])])
+    card = run.card | {"version": run.version, "installed": f"by {command}", "measured": measured}
+    path = install(name, run, card, WEIGHTS_DIR)
+    Console().print(f"shipped {name} {run.version} from {run_dir} ({path})")
+    for source, f in measured["false_positives"].items():
+        Console().print(f"  background views with a vehicle box of {f['score']:g}+: {f['with_vehicle_box']}/{f['views']} ({source})")
+    for source, f in measured["evaluate"].items():
+        Console().print(f"  {f['data']} ({f['split']}): mAP@0.5 vehicle {f['figures']['map50_vehicle']:.3f}, "
+                        f"decoy {f['figures']['map50_decoy']:.3f} ({source})")
+    for source, by_detector in measured["premise"].items():
+        for entry, groups in by_detector.items():
+            daylight = "; ".join(f"{key.split(', ')[-1]} {g['successes']}/{g['episodes']}"
+                                 for key, g in groups.items() if key.startswith("daylight"))
+            Console().print(f"  premise, {entry} oracle in daylight: {daylight} ({source})")
+    if name == "yolov8n":
+        Console().print("  new in-loop weights make the learned policies stale: `bash scripts/train_policies.sh` retrains them")
+
+
+def _premise_figures(run_dir: Path, version: str) -> dict:
+    """The oracle's premise figures, per detector entry, over a premise run's episodes of weights ``version``."""
+    from eval.runner import read_results
+    from eval.tables import premise_summary
+
+    if not (run_dir / "results.jsonl").is_file():
+        raise UserError(f"no premise run at {run_dir} (no results.jsonl)")
+    episodes = [r for r in read_results(run_dir) if r.get("suite") == "premise" and r.get("detector_version") == version]
+    if not episodes:
+        raise UserError(f"{run_dir} has no premise episodes of version {version}: ship the weights, run "
+                        f"`harness run premise --scale paper --out {run_dir} --resume`, then ship again with --premise {run_dir}")
+    return premise_summary(episodes)
+
+
 # --- training ------------------------------------------------------------------------
 @app.command()
 def train(

@@ -8,6 +8,7 @@ import pytest
 from detectors.base import DetectorError
 from detectors.dataset import DatasetConfig, render_dataset
 from detectors.registry import WEIGHTS_DIR, make_detector
+from detectors.ship import run_files
 from detectors.torchvision_models import build_model, transfer_backbone
 from detectors.train import TrainConfig, train_detector
 
@@ -38,7 +39,10 @@ def test_train_validate_export(tiny_dataset, tmp_path, name):
     assert card["backbone_from"] == (backbone or None)
     assert 0.0 <= card["val_map50_vehicle"] <= 1.0 and card["dataset"]["train"] == 6
     assert (tmp_path / name / "confidence_vs_height.png").is_file()
+    run = run_files(name, tmp_path / name)  # what `harness detectors ship` would copy
+    assert run.card["files"] == card["files"] and run.weights.is_file() and run.version
     onnx = next((tmp_path / name).rglob("*.onnx"))
+    assert run.onnx == onnx
     det = make_detector("onnx", weights=onnx)
     out = det.detect(np.zeros((240, 320, 3), np.uint8))
     assert out.boxes.shape[1] == 4
