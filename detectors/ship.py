@@ -19,7 +19,7 @@ from pathlib import Path
 from .base import DetectorError
 from .registry import WEIGHTS_DIR, weights_fingerprint
 
-__all__ = ["RunFiles", "run_files", "install", "evaluation_figures", "false_positive_figures"]
+__all__ = ["RunFiles", "run_files", "install", "evaluation_figures", "false_positive_figures", "first_frame_figures"]
 
 # where a training run leaves its weights and export (for runs whose card predates ``card["files"]``)
 _LAYOUT = {
@@ -85,14 +85,14 @@ def _measured_json(path: Path, run: RunFiles, command: str) -> dict:
     if path.is_dir():
         path = path / "results.json"
     if not path.is_file():
-        raise DetectorError(f"no {command} output at {path}")
+        raise DetectorError(f"no `harness {command}` output at {path}")
     try:
         measured = json.loads(path.read_text())
     except ValueError as e:
         raise DetectorError(f"{path} is not JSON: {e}") from None
     weights = measured.get("weights")
     if not weights:
-        raise DetectorError(f"{path} measured the shipped weights, not a candidate: run `harness detectors {command}` "
+        raise DetectorError(f"{path} measured the shipped weights, not a candidate: run `harness {command}` "
                             f"with --weights {run.onnx}")
     if not run.holds(weights):
         raise DetectorError(f"{path} measured {weights}, which is not this run's weights ({run.weights}) "
@@ -102,17 +102,23 @@ def _measured_json(path: Path, run: RunFiles, command: str) -> dict:
 
 def evaluation_figures(path: Path | str, run: RunFiles) -> dict:
     """The figures of ``harness detectors evaluate --weights W --out PATH``, checked to be of ``run``."""
-    measured = _measured_json(Path(path), run, "evaluate")
+    measured = _measured_json(Path(path), run, "detectors evaluate")
     (figures,) = measured["summary"].values()
     return {"source": str(path), "data": measured["data"], "split": measured["split"], "figures": figures}
 
 
 def false_positive_figures(path: Path | str, run: RunFiles) -> dict:
     """The count of ``harness detectors false-positives --weights W --out DIR``, checked to be of ``run``."""
-    measured = _measured_json(Path(path), run, "false-positives")
+    measured = _measured_json(Path(path), run, "detectors false-positives")
     (background,) = measured["background_false_positives"].values()
     return {"source": str(path), "n": measured["n"], "seed": measured["seed"], "score": measured["score"],
             "views": background["views"], "with_vehicle_box": background["with_vehicle_box"], "rate": background["rate"]}
+
+
+def first_frame_figures(path: Path | str, run: RunFiles) -> dict:
+    """Each cell's figures from ``harness first-frames SUITE --weights W --out PATH``, checked to be of ``run``."""
+    measured = _measured_json(Path(path), run, "first-frames")
+    return {"source": str(path), "suite": measured["suite"], "episodes": measured["episodes"], "cells": measured["cells"]}
 
 
 def _replace(src: Path, dst: Path) -> None:

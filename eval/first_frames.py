@@ -45,11 +45,15 @@ def _target_confidence(detections, box) -> float:
     return best
 
 
-def first_frames(suite_name: str, detectors: list[str] | None = None, episodes: int = 8) -> list[FirstFrameRow]:
+def first_frames(suite_name: str, detectors: list[str] | None = None, episodes: int = 8,
+                 weights: str | None = None) -> list[FirstFrameRow]:
     """Render the first frame of ``episodes`` scenarios of every cell of a suite (a group suite: of each part).
 
     :param detectors: registry names (default: the suite's).
+    :param weights: weights for the one detector named (a candidate not yet shipped).
     """
+    if weights is not None and (not detectors or len(detectors) != 1):
+        raise ValueError("weights need exactly one detector named")
     from detectors.registry import make_detector
     from scenes.world import World
 
@@ -60,7 +64,7 @@ def first_frames(suite_name: str, detectors: list[str] | None = None, episodes: 
         names = detectors or suite.detectors
         for name in names:
             if name not in made:
-                made[name] = make_detector(name)
+                made[name] = make_detector(name, **({"weights": weights} if weights else {}))
         for i, cell in enumerate(suite.cells):
             subject = "decoy" if cell.aim == "decoy" else "target"
             row = FirstFrameRow(suite.name, cell.name, subject, confidence={n: [] for n in names})

@@ -386,6 +386,7 @@ def detectors_ship(
     run_dir: Path = typer.Option(..., "--run", help="the training run to ship: OUT/NAME of `harness detectors train NAME --out OUT --no-install`"),
     evaluate: Optional[list[Path]] = typer.Option(None, help="JSON of `harness detectors evaluate --weights W --out PATH` on this run's weights"),
     false_positives: Optional[list[Path]] = typer.Option(None, help="folder of `harness detectors false-positives --weights W --out DIR` on this run's weights"),
+    first_frames: Optional[list[Path]] = typer.Option(None, help="JSON of `harness first-frames SUITE --detectors D --weights W --out PATH` on this run's weights"),
     premise: Optional[list[Path]] = typer.Option(None, help="a premise run folder: its episodes of this run's weights (ship first, then `harness run premise --resume`)"),
 ) -> None:
     """Ship a training run's weights and card into detectors/weights/, with the figures measured on them.
@@ -393,18 +394,20 @@ def detectors_ship(
     Ship again once more is measured (the premise suite runs on shipped weights only): the figures a card of
     the same version holds are kept, those given again replaced."""
     from detectors.registry import WEIGHTS_DIR
-    from detectors.ship import evaluation_figures, false_positive_figures, install, run_files
+    from detectors.ship import evaluation_figures, false_positive_figures, first_frame_figures, install, run_files
 
     run = run_files(name, run_dir)
     measured = {"evaluate": {str(p): evaluation_figures(p, run) for p in evaluate or []},
                 "false_positives": {str(p): false_positive_figures(p, run) for p in false_positives or []},
+                "first_frames": {str(p): first_frame_figures(p, run) for p in first_frames or []},
                 "premise": {str(p): _premise_figures(p, run.version) for p in premise or []}}
     shipped_path = WEIGHTS_DIR / f"{name}.json"
     shipped = json.loads(shipped_path.read_text()) if shipped_path.is_file() else {}
     if shipped.get("version") == run.version:  # a second ship of the same weights adds to what was measured
         measured = {kind: shipped.get("measured", {}).get(kind, {}) | figures for kind, figures in measured.items()}
     command = " ".join([f"harness detectors ship {name} --run {run_dir}", *(f"--evaluate {p}" for p in evaluate or []),
-                        *(f"--false-positives {p}" for p in false_positives or []), *(f"--premise {p}" for p in premise or [])])
+                        *(f"--false-positives {p}" for p in false_positives or []),
+                        *(f"--first-frames {p}" for p in first_frames or []), *(f"--premise {p}" for p in premise or [])])
     card = run.card | {"version": run.version, "installed": f"by {command}", "measured": measured}
     path = install(name, run, card, WEIGHTS_DIR)
     Console().print(f"shipped {name} {run.version} from {run_dir} ({path})")
@@ -413,6 +416,12 @@ def detectors_ship(
     for source, f in measured["evaluate"].items():
         Console().print(f"  {f['data']} ({f['split']}): mAP@0.5 vehicle {f['figures']['map50_vehicle']:.3f}, "
                         f"decoy {f['figures']['map50_decoy']:.3f} ({source})")
+    for source, f in measured["first_frames"].items():
+        for cell in f["cells"]:
+            conf = next((v for k, v in cell.items() if k.startswith("conf ")), None)
+            taken = next((v for k, v in cell.items() if k.startswith("vehicle 0.5+ ")), None)
+            Console().print(f"  first frames, {cell['suite']} / {cell['cell']} ({cell['subject']}): mean confidence {conf:.2f}, "
+                            f"a vehicle box of 0.5+ in {taken:.0%}")
     for source, by_detector in measured["premise"].items():
         for entry, groups in by_detector.items():
             daylight = "; ".join(f"{key.split(', ')[-1]} {g['successes']}/{g['episodes']}"
@@ -694,13 +703,21 @@ def first_frames_cmd(
     suite: str = typer.Argument("confidence", help="suite whose scenarios to look at (a group suite: all its parts)"),
     detectors: Optional[str] = typer.Option(None, help="comma-separated detectors (default: the suite's)"),
     episodes: int = typer.Option(8, min=1, help="scenarios per cell"),
+    weights: Optional[Path] = typer.Option(None, help="weights for the one detector named (a candidate not yet shipped)"),
+    out: Optional[Path] = typer.Option(None, help="write each cell's figures here as JSON too"),
 ) -> None:
     """Each suite cell's first frames: target size in pixels and each detector's confidence, camera as placed
     (in the false-target suite: the decoy's, and how often it is taken for a vehicle)."""
     from eval.first_frames import first_frames, summary
+    from eval.suite import load_suite
 
     dets = [d.strip() for d in detectors.split(",") if d.strip()] if detectors else None
-    rows = first_frames(suite, dets, episodes)
+    if weights is not None and len(dets or []) != 1:
+        raise UserError(f"--weights needs exactly one detector in --detectors (got {', '.join(dets) if dets else 'the suite default'})")
+    if weights is not None and not weights.is_file():
+        raise UserError(f"--weights {weights}: no such file")
+    load_suite(suite)  # an unknown suite fails here, with "did you mean", before the world is built
+    rows = first_frames(suite, dets, episodes, weights=str(weights) if weights else None)
     table = Table(title=f"first frames, {episodes} scenarios a cell (Table 1's 'detector alone': paper 0.65-0.83)")
     keys = list(summary(rows[0]))
     table.add_column("suite / cell (subject)")
@@ -710,6 +727,11 @@ def first_frames_cmd(
         s = summary(r)
         table.add_row(f"{r.suite} / {r.cell} ({r.subject})", *(f"{s[k]:.3f}" if "area" in k else f"{s[k]:.2f}" for k in keys))
     Console().print(table)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"suite": suite, "episodes": episodes, "weights": str(weights) if weights else None,
+                                   "cells": [{"suite": r.suite, "cell": r.cell, "subject": r.subject, **summary(r)} for r in rows]},
+                                  indent=1))
 
 
 # --- experiment suites ------------------------------------------------------------------

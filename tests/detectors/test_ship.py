@@ -54,16 +54,20 @@ def _ship(capsys, *argv, code=0):
 
 def test_ship_copies_the_run_and_records_what_was_measured_on_it(capsys, tmp_path, weights_dir, run):
     fp = _false_positives(tmp_path / "fp", run / "ssdlite.onnx")
-    text = _ship(capsys, "ssdlite", "--run", run, "--false-positives", fp)
+    first = tmp_path / "first-frames.json"
+    cell = {"suite": "false-target", "cell": "block", "subject": "decoy", "conf ssdlite-onnx": 0.4, "vehicle 0.5+ ssdlite-onnx": 0.5}
+    first.write_text(json.dumps({"suite": "false-target", "episodes": 30, "weights": str(run / "ssdlite.onnx"), "cells": [cell]}))
+    text = _ship(capsys, "ssdlite", "--run", run, "--false-positives", fp, "--first-frames", first)
     version = weights_fingerprint(run / "ssdlite-compact.pt")
-    assert version in text and "2/199" in text
+    assert version in text and "2/199" in text and "false-target / block (decoy)" in text and "0.5+ in 50%" in text
     assert (weights_dir / "ssdlite.pt").read_bytes() == b"candidate weights"
     assert (weights_dir / "ssdlite.onnx").read_bytes() == b"candidate export"
     assert (weights_dir / "confidence_vs_height.png").is_file()  # the shipped curves, redrawn from the cards
     card = json.loads((weights_dir / "ssdlite.json").read_text())
     assert card["version"] == version and card["command"].startswith("harness detectors train")
-    assert card["installed"] == f"by harness detectors ship ssdlite --run {run} --false-positives {fp}"
+    assert card["installed"] == f"by harness detectors ship ssdlite --run {run} --false-positives {fp} --first-frames {first}"
     assert card["measured"]["false_positives"][str(fp)]["with_vehicle_box"] == 2
+    assert card["measured"]["first_frames"][str(first)]["cells"] == [cell]
 
     # the premise suite runs on shipped weights: its episodes are added by a second ship, which keeps the rest
     premise = tmp_path / "premise"
@@ -92,7 +96,7 @@ def test_ship_refuses_figures_of_other_weights_and_leaves_the_shipped_detector(c
     assert "not this run's weights" in text and "other.onnx" in text
     text = _ship(capsys, "ssdlite", "--run", run, "--false-positives", _false_positives(tmp_path / "fp0", None), code=2)
     assert "measured the shipped weights" in text and "--weights" in text
-    assert "no false-positives output" in _ship(capsys, "ssdlite", "--run", run, "--false-positives", tmp_path / "none", code=2)
+    assert "no `harness detectors false-positives` output" in _ship(capsys, "ssdlite", "--run", run, "--false-positives", tmp_path / "none", code=2)
     (tmp_path / "premise").mkdir()
     assert "no premise run" in _ship(capsys, "ssdlite", "--run", run, "--premise", tmp_path / "premise", code=2)
     (tmp_path / "premise" / "results.jsonl").write_text("")

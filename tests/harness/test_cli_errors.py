@@ -137,3 +137,14 @@ def test_surrogate_commands_name_what_is_wrong(capsys, tmp_path):
     out = tmp_path / "table.json"
     _fails_with(capsys, ["detectors", "response", "--detector", "yolov8m-onnx", "--out", str(out)], "unknown detector", "did you mean")
     assert not out.exists()
+
+
+def test_first_frames_checks_its_candidate_weights(capsys, tmp_path):
+    weights = tmp_path / "w.onnx"
+    _fails_with(capsys, ["first-frames", "false-target", "--weights", str(weights)], "exactly one detector", "suite default")
+    _fails_with(capsys, ["first-frames", "false-target", "--detectors", "yolov8n-onnx,frcnn-onnx", "--weights", str(weights)],
+                "exactly one detector", "yolov8n-onnx, frcnn-onnx")
+    _fails_with(capsys, ["first-frames", "false-target", "--detectors", "frcnn-onnx", "--weights", str(weights)], "no such file", "w.onnx")
+    weights.write_bytes(b"")
+    _fails_with(capsys, ["first-frames", "false-targte", "--detectors", "frcnn-onnx", "--weights", str(weights)],
+                "unknown suite", "did you mean 'false-target'")
