@@ -181,10 +181,13 @@ def _mining_detector(cfg: DatasetConfig) -> tuple[Detector | None, dict]:
     return det, {"detector": cfg.hard_negatives_of, "detector_version": version}
 
 
-def render_dataset(cfg: DatasetConfig, world: World | None = None) -> Path:
+def render_dataset(cfg: DatasetConfig, world: World | None = None, command: str | None = None) -> Path:
     """Render the data set described by ``cfg``; returns the ``data.yaml`` path.
 
     Nothing at ``cfg.out`` is touched until the whole set is written (it is rendered beside it, then swapped in).
+
+    :param command: the command line that asked for it, recorded in ``dataset.json`` (and so in the
+        card of every detector trained on it).
     """
     miner, mined_meta = _mining_detector(cfg)
     out = Path(cfg.out)
@@ -232,7 +235,8 @@ def render_dataset(cfg: DatasetConfig, world: World | None = None) -> Path:
         f"path: {out.resolve()}\ntrain: images/train\nval: images/val\nnames:\n"
         + "".join(f"  {i}: {c}\n" for i, c in enumerate(CLASS_NAMES))
     )
-    meta = {"config": asdict(cfg), "counts": stats} | ({"hard_negatives": mined_meta} if miner is not None else {})
+    meta = ({"command": command} if command else {}) | {"config": asdict(cfg), "counts": stats} \
+        | ({"hard_negatives": mined_meta} if miner is not None else {})
     (tmp / "dataset.json").write_text(json.dumps(meta, indent=2))
     if out.exists():
         shutil.rmtree(out)

@@ -64,7 +64,8 @@ def _dataset_size(data: Path) -> dict:
     meta = json.loads((data / "dataset.json").read_text())
     # the whole generation config (background share, decoy and weather mix), so the data set can be rendered again
     return {"train": meta["config"]["train"], "val": meta["config"]["val"], "seed": meta["config"]["seed"],
-            "background_prob": meta["config"].get("background_prob"), "config": meta["config"], "counts": meta["counts"]}
+            "background_prob": meta["config"].get("background_prob"), "command": meta.get("command"),
+            "config": meta["config"], "counts": meta["counts"]}
 
 
 def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:

@@ -135,7 +135,8 @@ def detectors_dataset(
                                         background_prob=background, decoy_beside_prob=decoy_beside,
                                         zoom_max=zoom_max, hard_negatives_of=hard_negatives_of,
                                         hard_negatives_weights=str(hard_negatives_weights or ""),
-                                        hard_negative_views=hard_negative_views, hard_negative_score=hard_negative_score))
+                                        hard_negative_views=hard_negative_views, hard_negative_score=hard_negative_score),
+                          command="harness " + " ".join(sys.argv[1:]))
     counts = json.loads((path.parent / "dataset.json").read_text())["counts"]
     mined = f", {counts['hard_negatives']} of them mined hard negatives" if "hard_negatives" in counts else ""
     Console().print(f"wrote {path}: {counts['images']} images{mined}")

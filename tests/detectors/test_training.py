@@ -16,7 +16,8 @@ from detectors.train import TrainConfig, train_detector
 @pytest.fixture(scope="module")
 def tiny_dataset(world, tmp_path_factory):
     out = tmp_path_factory.mktemp("ds") / "tiny"
-    render_dataset(DatasetConfig(out=str(out), train=6, val=3, seed=123), world=world)
+    render_dataset(DatasetConfig(out=str(out), train=6, val=3, seed=123), world=world,
+                   command="harness detectors dataset --train 6 --val 3 --seed 123")
     return out
 
 
@@ -38,6 +39,7 @@ def test_train_validate_export(tiny_dataset, tmp_path, name):
     card = train_detector(cfg, command="test")
     assert card["backbone_from"] == (backbone or None)
     assert 0.0 <= card["val_map50_vehicle"] <= 1.0 and card["dataset"]["train"] == 6
+    assert card["dataset"]["command"] == "harness detectors dataset --train 6 --val 3 --seed 123"
     assert (tmp_path / name / "confidence_vs_height.png").is_file()
     run = run_files(name, tmp_path / name)  # what `harness detectors ship` would copy
     assert run.card["files"] == card["files"] and run.weights.is_file() and run.version
