@@ -292,16 +292,16 @@ def detectors_evaluate(
 
 @detectors_app.command("list")
 def detectors_list() -> None:
-    """The registered detectors and whether their weights are shipped."""
-    from detectors.registry import WEIGHTS_DIR, list_detectors
+    """The registered detectors, whether their weights are shipped, and their version (what results record)."""
+    from detectors.registry import WEIGHTS_DIR, detector_version, list_detectors
 
     table = Table(title="detectors")
-    for col in ("name", "weights", "description"):
-        table.add_column(col)
+    for col in ("name", "weights", "version", "description"):
+        table.add_column(col, no_wrap=col == "version")
     for name, e in list_detectors().items():
         w = e.kwargs.get("weights")
         state = "-" if not w else (w if (WEIGHTS_DIR / w).is_file() else f"{w} (missing)")
-        table.add_row(name, state, e.description)
+        table.add_row(name, state, detector_version(name) or "-", e.description)
     Console().print(table)
 
 
