@@ -14,6 +14,7 @@ import filecmp
 import json
 import os
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from .base import DetectorError
@@ -30,6 +31,7 @@ _LAYOUT = {
 }
 
 
+@dataclass(frozen=True)
 class RunFiles:
     """The files of one training run (``runs/detectors/NAME``) that shipping copies.
 
@@ -39,8 +41,10 @@ class RunFiles:
     :param plot: its confidence-against-height plot.
     """
 
-    def __init__(self, card: dict, weights: Path, onnx: Path, plot: Path):
-        self.card, self.weights, self.onnx, self.plot = card, weights, onnx, plot
+    card: dict
+    weights: Path
+    onnx: Path
+    plot: Path
 
     @property
     def version(self) -> str:
@@ -121,9 +125,13 @@ def first_frame_figures(path: Path | str, run: RunFiles) -> dict:
     return {"source": str(path), "suite": measured["suite"], "episodes": measured["episodes"], "cells": measured["cells"]}
 
 
-def _replace(src: Path, dst: Path) -> None:
+def _replace(dst: Path, src: Path | None = None, text: str | None = None) -> None:
+    """Write ``dst`` beside itself (a copy of ``src``, or ``text``) and move it over, so it is never half-written."""
     tmp = dst.with_name(dst.name + ".shipping")
-    shutil.copy2(src, tmp)
+    if src is not None:
+        shutil.copy2(src, tmp)
+    else:
+        tmp.write_text(text)
     os.replace(tmp, dst)
 
 
@@ -135,13 +143,11 @@ def install(name: str, run: RunFiles, card: dict, weights_dir: Path | str = WEIG
     """
     weights_dir = Path(weights_dir)
     weights_dir.mkdir(parents=True, exist_ok=True)
-    _replace(run.weights, weights_dir / f"{name}.pt")
-    _replace(run.onnx, weights_dir / f"{name}.onnx")  # copied after the .pt, so setup.sh sees it as current
-    _replace(run.plot, weights_dir / f"{name}_confidence_vs_height.png")
+    _replace(weights_dir / f"{name}.pt", run.weights)
+    _replace(weights_dir / f"{name}.onnx", run.onnx)  # copied after the .pt, so setup.sh sees it as current
+    _replace(weights_dir / f"{name}_confidence_vs_height.png", run.plot)
     card_path = weights_dir / f"{name}.json"
-    tmp = card_path.with_name(card_path.name + ".shipping")
-    tmp.write_text(json.dumps(card, indent=2) + "\n")
-    os.replace(tmp, card_path)
+    _replace(card_path, text=json.dumps(card, indent=2) + "\n")
     from .evaluate import plot_shipped_curves
 
     plot_shipped_curves(weights_dir)

@@ -720,19 +720,19 @@ def first_frames_cmd(
     load_suite(suite)  # an unknown suite fails here, with "did you mean", before the world is built
     rows = first_frames(suite, dets, episodes, weights=str(weights) if weights else None)
     table = Table(title=f"first frames, {episodes} scenarios a cell (Table 1's 'detector alone': paper 0.65-0.83)")
-    keys = list(summary(rows[0]))
+    summaries = [summary(r) for r in rows]
+    keys = list(summaries[0])
     table.add_column("suite / cell (subject)")
     for k in keys:
         table.add_column(k.replace("_", " "), justify="right")
-    for r in rows:
-        s = summary(r)
+    for r, s in zip(rows, summaries):
         table.add_row(f"{r.suite} / {r.cell} ({r.subject})", *(f"{s[k]:.3f}" if "area" in k else f"{s[k]:.2f}" for k in keys))
     Console().print(table)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
+        cells = [{"suite": r.suite, "cell": r.cell, "subject": r.subject, **s} for r, s in zip(rows, summaries)]
         out.write_text(json.dumps({"suite": suite, "episodes": episodes, "weights": str(weights) if weights else None,
-                                   "cells": [{"suite": r.suite, "cell": r.cell, "subject": r.subject, **summary(r)} for r in rows]},
-                                  indent=1))
+                                   "cells": cells}, indent=1))
 
 
 # --- experiment suites ------------------------------------------------------------------
