@@ -78,12 +78,14 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         cfg = replace(cfg, min_negatives=0)  # the floor is an SSD loss term; the card records what applied
     if cfg.min_negatives < 0:
         raise DetectorError(f"--min-negatives must be 0 or more, not {cfg.min_negatives}")
-    if cfg.score_target != "iou" and cfg.name != "yolov8n":
-        raise DetectorError("--score-target applies to yolov8n only (the torchvision models score classes directly)")
-    from .yolo_train import SCORE_TARGETS
-
+    if cfg.score_target != "iou" and cfg.name not in ("yolov8n", "yolox-nano"):
+        raise DetectorError("--score-target applies to yolov8n and yolox-nano only (the torchvision models score classes directly)")
+    if cfg.name == "yolox-nano":
+        from .yolox_train import SCORE_TARGETS
+    else:
+        from .yolo_train import SCORE_TARGETS
     if cfg.score_target not in SCORE_TARGETS:
-        raise DetectorError(f"--score-target must be one of {', '.join(SCORE_TARGETS)}, not {cfg.score_target!r}")
+        raise DetectorError(f"--score-target for {cfg.name} must be one of {', '.join(SCORE_TARGETS)}, not {cfg.score_target!r}")
     if cfg.device not in ("cpu", "cuda", "auto"):
         raise DetectorError(f"--device must be cpu, cuda or auto, not {cfg.device!r}")
     from .base import resolve_device
@@ -128,8 +130,10 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
     plot = plot_confidence_curves({cfg.name: curve}, run_dir / "confidence_vs_height.png")
     parent = None
     if cfg.init:
-        parent_card = Path(cfg.init).with_suffix(".json")
-        parent = json.loads(parent_card.read_text()) if parent_card.is_file() else {"weights": cfg.init}
+        # a shipped model's card sits beside its weights (NAME.json); a candidate's is its run's card.json
+        cards = [Path(cfg.init).with_suffix(".json"), Path(cfg.init).parent / "card.json"]
+        parent_card = next((p for p in cards if p.is_file()), None)
+        parent = json.loads(parent_card.read_text()) if parent_card else {"weights": cfg.init}
     card = {
         "name": cfg.name,
         "fine_tuned_from": parent,

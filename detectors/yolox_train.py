@@ -8,6 +8,14 @@ warm-up cosine schedule and EMA, and its L1 box loss in the last,
 mosaic-free epochs. Trained from scratch on the project's rendered data set:
 nothing is downloaded.
 
+YOLOX trains each assigned anchor's class score towards the IoU of its
+predicted box (``cls_target = one_hot * IoU`` in ``YoloxHead.get_losses``),
+and scores a box as objectness times class score: like YOLOv8's task-aligned
+targets, that levels the score off near the IoU the model reaches, however
+sure it is of the car. ``score_target="binary"`` trains the class score of
+every anchor SimOTA assigns towards 1 instead (the same assignment, the IoU
+factor dropped), as ``yolov8n``'s option of that name does.
+
 The exported ONNX model takes what :class:`detectors.onnx.OnnxDetector` feeds
 every model (RGB in 0-1, letterboxed) and converts it to the BGR 0-255 input
 YOLOX is trained on; its ``(1, N, 5 + C)`` output is decoded there.
@@ -23,10 +31,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["train_yolox", "export_yolox_onnx", "build_yolox"]
+__all__ = ["train_yolox", "export_yolox_onnx", "build_yolox", "binary_class_targets", "SCORE_TARGETS"]
 
 #: the YOLOX variant trained here (YOLOX's smallest, near YOLOv8n's cost at 320 px)
 VARIANT = "yolox_nano"
+#: what each assigned anchor's class score is trained towards: its box's IoU (YOLOX's own) or 1
+SCORE_TARGETS = ("iou", "binary")
 
 
 def build_yolox(num_classes: int = 2):
@@ -36,6 +46,24 @@ def build_yolox(num_classes: int = 2):
     exp = YoloxConfig.get_named_config(VARIANT)
     exp.num_classes = num_classes
     return exp.get_model(), exp
+
+
+def binary_class_targets(head) -> None:
+    """Make ``head`` train each assigned anchor's class score towards 1, not towards its IoU.
+
+    ``get_assignments`` (SimOTA) returns the IoU of each matched prediction, which ``get_losses``
+    uses only to scale the one-hot class target; it is replaced by ones, so the assignment, the box,
+    objectness and L1 losses are YOLOX's own.
+    """
+    import torch
+
+    assign = head.get_assignments
+
+    def get_assignments(*args, **kwargs):
+        classes, fg_mask, ious, matched, num_fg = assign(*args, **kwargs)
+        return classes, fg_mask, torch.ones_like(ious), matched, num_fg
+
+    head.get_assignments = get_assignments
 
 
 def _rgb01_to_bgr255(model):
@@ -91,6 +119,8 @@ def train_yolox(cfg, data: Path, run_dir: Path) -> tuple[Path, Path]:
     model, exp = build_yolox()
     if cfg.init:
         model.load_state_dict(torch.load(cfg.init, map_location="cpu", weights_only=True))
+    if cfg.score_target == "binary":
+        binary_class_targets(model.head)
     device = torch.device(cfg.device)
     model.to(device)
     if cfg.lr:  # --lr is YOLOX's learning rate for a batch of 64, as its configs give it

@@ -143,7 +143,7 @@ def detectors_dataset(
 
 
 #: the detectors the project trains and ships weights for, as the env runs them (ONNX Runtime)
-_SHIPPED_DETECTORS = ("yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx")
+_SHIPPED_DETECTORS = ("yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx", "yolox-nano-onnx")
 
 
 @detectors_app.command("curves")
@@ -151,7 +151,7 @@ def detectors_curves(
     out: Optional[Path] = typer.Option(None, help="PNG to write (default: detectors/weights/confidence_vs_height.png, "
                                        "or runs/curves/confidence_by_condition.png with --conditions)"),
     conditions: bool = typer.Option(False, help="render views per lighting and weather condition and plot a curve for each"),
-    detector: Optional[list[str]] = typer.Option(None, help="with --conditions: detectors to measure (default: the three shipped)"),
+    detector: Optional[list[str]] = typer.Option(None, help="with --conditions: detectors to measure (default: every shipped one)"),
     n: int = typer.Option(40, min=1, help="with --conditions: views per condition"),
     seed: int = typer.Option(0, min=0),
 ) -> None:
@@ -217,7 +217,7 @@ def detectors_response(
 
 
 def _measured_names(names: Optional[list[str]], weights: Optional[Path]) -> list[str]:
-    """The detectors a measuring command runs: the named ones (default: the three shipped), or one with candidate weights."""
+    """The detectors a measuring command runs: the named ones (default: every shipped one), or one with candidate weights."""
     names = names or list(_SHIPPED_DETECTORS)
     if weights is not None:
         if len(names) != 1:
@@ -236,7 +236,7 @@ def _make_measured(names: list[str], weights: Optional[Path]) -> dict:
 
 @detectors_app.command("false-positives")
 def detectors_false_positives(
-    detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),
+    detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: every shipped one)"),
     weights: Optional[Path] = typer.Option(None, help="weights for the one --detector given (a candidate not yet shipped, "
                                            "e.g. --detector frcnn-onnx --weights runs/detectors/frcnn/frcnn.onnx)"),
     n: int = typer.Option(200, min=1, help="views to render (those with an object still in sight are dropped)"),
@@ -258,7 +258,7 @@ def detectors_false_positives(
 @detectors_app.command("evaluate")
 def detectors_evaluate(
     data: Path = typer.Option(..., help="a rendered data set (harness detectors dataset --out DIR)"),
-    detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: the three shipped)"),
+    detector: Optional[list[str]] = typer.Option(None, help="detectors to measure (default: every shipped one)"),
     weights: Optional[Path] = typer.Option(None, help="weights for the one --detector given (a candidate not yet shipped)"),
     split: str = typer.Option("val", help="val or train"),
     out: Optional[Path] = typer.Option(None, help="write the figures here as JSON too"),
@@ -360,7 +360,7 @@ def detectors_train(
     resume: bool = typer.Option(False, help="continue from the last checkpoint"),
     init: Optional[Path] = typer.Option(None, help="fine-tune from these weights instead of from scratch"),
     backbone_from: Optional[Path] = typer.Option(None, help="frcnn: start the backbone from these SSDlite weights"),
-    score_target: str = typer.Option("iou", help="yolov8n: iou (ultralytics' targets), peak (best anchor towards 1) or binary (every assigned anchor towards 1)"),
+    score_target: str = typer.Option("iou", help="yolov8n: iou (ultralytics' targets), peak (best anchor towards 1) or binary (every assigned anchor towards 1); yolox-nano: iou (YOLOX's) or binary"),
     device: str = typer.Option("cpu", help="train on cpu, cuda or auto (CUDA where PyTorch sees a GPU)"),
     min_negatives: Optional[int] = typer.Option(None, help="ssdlite: hard negatives per image at least (default 32; 0: torchvision's 3 per matched anchor)"),
 ) -> None:

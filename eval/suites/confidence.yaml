@@ -6,7 +6,7 @@
 name: confidence
 description: Random target positions on the far road; each detector alone vs detector + policy (Table 1, Figure 5)
 table: table1
-detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
+detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx, yolox-nano-onnx]
 policies: [dqn, 'dqn-seed*']
 cells:
   - name: random

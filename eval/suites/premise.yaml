@@ -6,7 +6,7 @@
 name: premise
 description: Oracle, servo and a still camera over lighting x weather x route, every detector (the premise table)
 table: premise
-detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx]
+detectors: [yolov8n-onnx, ssdlite-onnx, frcnn-onnx, yolox-nano-onnx]
 policies: [oracle]
 primary_policy: oracle
 baselines: [servo, static]

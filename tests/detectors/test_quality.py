@@ -12,7 +12,8 @@ from scenes.spec import CameraSpec, DecoySpec, ScenarioSpec
 #: default camera ever shows them, for the confidence-vs-size test
 WIDE = CameraSpec(base_hfov_deg=60.0, zoom_max=16.0)
 
-SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn-onnx", "frcnn.onnx")) if (WEIGHTS_DIR / w).is_file()]
+SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn-onnx", "frcnn.onnx"),
+                                   ("yolox-nano-onnx", "yolox-nano.onnx")) if (WEIGHTS_DIR / w).is_file()]
 
 
 def _iou(a, b) -> float:
@@ -68,7 +69,11 @@ def test_median_confidence_on_large_daylight_vehicles(name, daylight_views):
 _YOLO_CUTOUT = pytest.mark.xfail(strict=True, reason=(
     "YOLOv8n with binary score targets scores the cut-out 0.92 vehicle (0.75 decoy) at 44 px, zoom 1; "
     "judged decoy alone (1.00) at 65 px, zoom 1.5. The peak-target weights passed (decoy 0.86)."))
-_DECOY_CASES = [pytest.param(name, kind, marks=[_YOLO_CUTOUT] if (name, kind) == ("yolov8n-onnx", "cutout") else [])
+_YOLOX_CUTOUT = pytest.mark.xfail(strict=True, reason=(
+    "YOLOX-nano (30 epochs from scratch, 8 with binary score targets) scores the cut-out 0.80 vehicle at zoom 1.5 "
+    "(0.38 at zoom 1): it calls 51% of the hold-out decoys a vehicle"))
+_KNOWN_MISSES = {("yolov8n-onnx", "cutout"): _YOLO_CUTOUT, ("yolox-nano-onnx", "cutout"): _YOLOX_CUTOUT}
+_DECOY_CASES = [pytest.param(name, kind, marks=[_KNOWN_MISSES[name, kind]] if (name, kind) in _KNOWN_MISSES else [])
                 for name in SHIPPED for kind in ("cutout", "block")]
 
 

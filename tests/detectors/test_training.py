@@ -1,6 +1,7 @@
 """The training command end to end on a tiny rendered data set (quality is tested elsewhere)."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -99,6 +100,10 @@ def test_fine_tune_records_its_parent(tiny_dataset, tmp_path):
                       init=str(WEIGHTS_DIR / "ssdlite.pt"), lr=1e-5)
     card = train_detector(cfg, command="test")
     assert card["fine_tuned_from"]["name"] == "ssdlite" and card["fine_tuned_from"]["command"].startswith("harness detectors train")
+    # from a candidate not yet shipped: its parent is that run's card
+    candidate = run_files("ssdlite", tmp_path / "ssdlite").weights
+    again = train_detector(replace(cfg, init=str(candidate), out=str(tmp_path / "again")), command="test again")
+    assert again["fine_tuned_from"]["command"] == "test" and again["fine_tuned_from"]["fine_tuned_from"]["name"] == "ssdlite"
 
 
 def test_compact_weights_round_trip(tmp_path):
@@ -171,11 +176,43 @@ def test_binary_score_targets_are_one_for_every_assigned_anchor_of_its_class():
     assert torch.equal(bin_t[0], expected)  # 1 for the object's class on its anchors, 0 elsewhere
 
 
+def test_yolox_binary_class_targets_keep_the_assignment_and_drop_the_iou():
+    import torch
+
+    from detectors.yolox_train import binary_class_targets, build_yolox
+
+    torch.manual_seed(0)
+    model, _ = build_yolox()
+    model.train()
+    x = torch.rand(2, 3, 128, 128) * 255
+    labels = torch.zeros(2, 4, 5)
+    labels[:, 0] = torch.tensor([0.0, 40, 50, 30, 20])  # class, cx, cy, w, h in pixels
+    labels[:, 1] = torch.tensor([1.0, 90, 80, 24, 40])
+
+    def targets_seen():
+        """The targets YOLOX's BCE loss gets: (objectness, class) for the batch."""
+        seen = []
+        hook = model.head.bcewithlog_loss.register_forward_hook(lambda _m, args, _out: seen.append(args[1].detach().clone()))
+        model(x, labels)
+        hook.remove()
+        return seen
+
+    obj_iou, cls_iou = targets_seen()
+    binary_class_targets(model.head)
+    obj_bin, cls_bin = targets_seen()
+    assert torch.equal(obj_iou, obj_bin) and cls_iou.shape == cls_bin.shape  # the same anchors assigned
+    assert len(cls_iou) > 2 and 0 < cls_iou.max() < 1  # YOLOX's own: one-hot times the box's IoU
+    assert torch.equal(cls_bin, (cls_iou > 0).float())  # binary: 1 for the object's class, 0 elsewhere
+    assert torch.equal(cls_bin.sum(1), torch.ones(len(cls_bin)))
+
+
 def test_score_target_is_checked(tmp_path):
-    with pytest.raises(DetectorError, match="yolov8n only"):
+    with pytest.raises(DetectorError, match="yolov8n and yolox-nano only"):
         train_detector(TrainConfig(name="ssdlite", data=str(tmp_path), score_target="peak"))
     with pytest.raises(DetectorError, match="one of iou, peak, binary"):
         train_detector(TrainConfig(name="yolov8n", data=str(tmp_path), score_target="max"))
+    with pytest.raises(DetectorError, match="yolox-nano must be one of iou, binary"):
+        train_detector(TrainConfig(name="yolox-nano", data=str(tmp_path), score_target="peak"))
 
 
 def test_training_device_is_checked(tmp_path):
