@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .base import DetectorError
-from .registry import WEIGHTS_DIR, weights_fingerprint
+from .registry import WEIGHTS_DIR, get_entry, weights_fingerprint
 
 __all__ = ["RunFiles", "run_files", "install", "evaluation_figures", "false_positive_figures", "first_frame_figures"]
 
@@ -36,7 +36,7 @@ class RunFiles:
     """The files of one training run (``runs/detectors/NAME``) that shipping copies.
 
     :param card: the run's card (``card.json``, written by training).
-    :param weights: the checkpoint (shipped as ``NAME.pt``; its fingerprint is the detector's version).
+    :param weights: the checkpoint (shipped as ``NAME.pt``).
     :param onnx: its ONNX export (shipped as ``NAME.onnx``).
     :param plot: its confidence-against-height plot.
     """
@@ -48,7 +48,14 @@ class RunFiles:
 
     @property
     def version(self) -> str:
-        return weights_fingerprint(self.weights)
+        """The version results will record for these weights once shipped.
+
+        The fingerprint of the file the in-loop entry ``NAME-onnx`` is versioned by: its ONNX file, or
+        for ``frcnn-onnx`` (whose export is not committed) the checkpoint.
+        """
+        entry = get_entry(f"{self.card['name']}-onnx")
+        versioned = entry.version_of or entry.kwargs["weights"]
+        return weights_fingerprint(self.onnx if str(versioned).endswith(".onnx") else self.weights)
 
     def holds(self, path: Path | str) -> bool:
         """Whether ``path`` is this run's weights or export (the same file, or a copy of it)."""

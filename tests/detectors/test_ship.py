@@ -58,7 +58,8 @@ def test_ship_copies_the_run_and_records_what_was_measured_on_it(capsys, tmp_pat
     cell = {"suite": "false-target", "cell": "block", "subject": "decoy", "conf ssdlite-onnx": 0.4, "vehicle 0.5+ ssdlite-onnx": 0.5}
     first.write_text(json.dumps({"suite": "false-target", "episodes": 30, "weights": str(run / "ssdlite.onnx"), "cells": [cell]}))
     text = _ship(capsys, "ssdlite", "--run", run, "--false-positives", fp, "--first-frames", first)
-    version = weights_fingerprint(run / "ssdlite-compact.pt")
+    version = registry.detector_version("ssdlite-onnx")  # what results record: the in-loop ONNX file's fingerprint
+    assert version == weights_fingerprint(run / "ssdlite.onnx")
     assert version in text and "2/199" in text and "false-target / block (decoy)" in text and "0.5+ in 50%" in text
     assert (weights_dir / "ssdlite.pt").read_bytes() == b"candidate weights"
     assert (weights_dir / "ssdlite.onnx").read_bytes() == b"candidate export"
