@@ -7,7 +7,7 @@ table1:  # mean ± std confidence: detector alone, detector + the paper's method
   Cascade RCNN: {alone: [0.652, 0.138], policy: [0.957, 0.028]}
   average_improvement_pct: 23.80
 # which of our detectors stands in for which of theirs
-table1_match: {yolov8n-onnx: YOLOv8, yolov8n: YOLOv8, ssdlite-onnx: SSD, ssdlite: SSD, frcnn: Cascade RCNN, frcnn-onnx: Cascade RCNN}
+table1_match: {yolov8n-onnx: YOLOv8, yolov8n: YOLOv8, ssdlite-onnx: SSD, ssdlite: SSD, frcnn: Cascade RCNN, frcnn-onnx: Cascade RCNN, yolox-nano-onnx: YOLOX}
 table2_distance:  # R_total mean ± std
   far: [291.056, 1.516]
   medium: [291.552, 1.425]
