@@ -35,7 +35,7 @@ def test_unknown_detector(capsys, tmp_path):
 def test_false_positive_count_checks_its_detectors_and_weights(capsys, tmp_path):
     out = ["--out", str(tmp_path / "fp")]
     _fails_with(capsys, ["detectors", "false-positives", "--detector", "frcnn-onxx", *out], "unknown detector", "did you mean 'frcnn-onnx'")
-    _fails_with(capsys, ["detectors", "false-positives", "--weights", str(tmp_path / "w.pt"), *out], "exactly one --detector", "got 3")
+    _fails_with(capsys, ["detectors", "false-positives", "--weights", str(tmp_path / "w.pt"), *out], "exactly one --detector", "got 4")
     _fails_with(capsys, ["detectors", "false-positives", "--detector", "frcnn", "--weights", str(tmp_path / "w.pt"), *out],
                 "no such file", "w.pt")
     assert not (tmp_path / "fp").exists()  # nothing rendered or written
