@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from detectors.base import VEHICLE
-from detectors.registry import WEIGHTS_DIR, make_detector
+from detectors.registry import WEIGHTS_DIR, get_entry, make_detector
 from scenes.camera import look_at_angles
 from scenes.spec import CameraSpec, DecoySpec, ScenarioSpec
 
@@ -12,8 +12,7 @@ from scenes.spec import CameraSpec, DecoySpec, ScenarioSpec
 #: default camera ever shows them, for the confidence-vs-size test
 WIDE = CameraSpec(base_hfov_deg=60.0, zoom_max=16.0)
 
-SHIPPED = [n for n, w in (("yolov8n-onnx", "yolov8n.onnx"), ("ssdlite-onnx", "ssdlite.onnx"), ("frcnn-onnx", "frcnn.onnx"),
-                                   ("yolox-nano-onnx", "yolox-nano.onnx")) if (WEIGHTS_DIR / w).is_file()]
+SHIPPED = [n for n in ("yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx", "yolox-nano-onnx") if (WEIGHTS_DIR / get_entry(n).kwargs["weights"]).is_file()]
 
 
 def _iou(a, b) -> float:
