@@ -20,7 +20,7 @@ from typing import Any
 from .base import DetectorError
 
 __all__ = ["WEIGHTS_DIR", "DetectorEntry", "register", "make_detector", "list_detectors", "get_entry", "DEFAULT_DETECTOR",
-           "detector_version"]
+           "versioned_weights", "detector_version"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 #: The detector the env runs in the loop unless told otherwise.
@@ -111,14 +111,19 @@ def weights_fingerprint(path: Path | str) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:12] if path.is_file() else ""
 
 
+def versioned_weights(name: str) -> str | None:
+    """The weights file a registered detector is versioned by (``version_of``, else its own weights); ``None`` if none."""
+    entry = get_entry(name)
+    return entry.version_of or entry.kwargs.get("weights")
+
+
 def detector_version(name: str) -> str:
     """A registered detector's weights fingerprint (first 12 hex digits of the SHA-256 of its weights file).
 
     ``""`` for an entry without a weights file. Results carry it, so a resumed run re-runs the
     episodes of a detector retrained since. An entry with ``version_of`` takes that file's fingerprint.
     """
-    entry = get_entry(name)
-    weights = entry.version_of or entry.kwargs.get("weights")
+    weights = versioned_weights(name)
     if weights is None:
         return ""
     return weights_fingerprint(_weights_path(weights))

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .base import DetectorError
-from .registry import WEIGHTS_DIR, get_entry, weights_fingerprint
+from .registry import WEIGHTS_DIR, versioned_weights, weights_fingerprint
 
 __all__ = ["RunFiles", "run_files", "install", "evaluation_figures", "false_positive_figures", "first_frame_figures"]
 
@@ -53,8 +53,7 @@ class RunFiles:
         The fingerprint of the file the in-loop entry ``NAME-onnx`` is versioned by: its ONNX file, or
         for ``frcnn-onnx`` (whose export is not committed) the checkpoint.
         """
-        entry = get_entry(f"{self.card['name']}-onnx")
-        versioned = entry.version_of or entry.kwargs["weights"]
+        versioned = versioned_weights(f"{self.card['name']}-onnx")
         return weights_fingerprint(self.onnx if str(versioned).endswith(".onnx") else self.weights)
 
     def holds(self, path: Path | str) -> bool:
