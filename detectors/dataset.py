@@ -10,6 +10,10 @@ detector puts a vehicle box on are added to the training split with no labels,
 so a fine-tune sees exactly the sky, facades and dark frames that model takes
 for cars, rather than more random background views (which dilute the small
 cars the premise needs).
+
+Merging (:func:`merge_datasets`): several rendered sets become one, so a
+fine-tune sees a new set's scenes without losing the hard negatives an
+earlier set mined against an earlier model.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import functools
 import itertools
 import json
 import math
+import os
 import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -33,7 +38,7 @@ from scenes.world import Frame, World
 
 from .base import CLASS_NAMES, VEHICLE, Detector, DetectorError
 
-__all__ = ["DatasetConfig", "render_dataset", "labels_of", "mine_hard_negatives", "HARD_NEGATIVE_STREAM"]
+__all__ = ["DatasetConfig", "render_dataset", "merge_datasets", "labels_of", "mine_hard_negatives", "HARD_NEGATIVE_STREAM"]
 
 #: the random stream hard negatives are mined from: not :data:`detectors.curves.BACKGROUND_COUNT_STREAM`,
 #: so the views ``harness detectors false-positives`` counts stay unseen by a model trained on them
@@ -231,14 +236,87 @@ def render_dataset(cfg: DatasetConfig, world: World | None = None, command: str 
             stats["hard_negatives"] = len(frames)
             mined_meta["views"] = found
         (tmp / f"coco_{split}.json").write_text(json.dumps(coco))
+    meta = ({"command": command} if command else {}) | {"config": asdict(cfg), "counts": stats} \
+        | ({"hard_negatives": mined_meta} if miner is not None else {})
+    return _finish(tmp, out, meta)
+
+
+def _finish(tmp: Path, out: Path, meta: dict) -> Path:
+    """Write ``data.yaml`` and ``dataset.json`` into the finished ``tmp`` and swap it in for ``out``."""
     (tmp / "data.yaml").write_text(
         f"path: {out.resolve()}\ntrain: images/train\nval: images/val\nnames:\n"
         + "".join(f"  {i}: {c}\n" for i, c in enumerate(CLASS_NAMES))
     )
-    meta = ({"command": command} if command else {}) | {"config": asdict(cfg), "counts": stats} \
-        | ({"hard_negatives": mined_meta} if miner is not None else {})
     (tmp / "dataset.json").write_text(json.dumps(meta, indent=2))
     if out.exists():
         shutil.rmtree(out)
     tmp.rename(out)
     return out / "data.yaml"
+
+
+def _link_or_copy(src: Path, dst: Path) -> None:
+    try:
+        os.link(src, dst)  # a hard link: no second copy, and it outlives the source set being rendered again
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def merge_datasets(sources: list[Path], out: Path, command: str | None = None) -> Path:
+    """Join rendered data sets into one at ``out``, each split with each split; returns its ``data.yaml``.
+
+    Files are renamed ``SOURCE_NAME_file`` (so two sets' ``train_000000`` stay apart) and the COCO ids
+    numbered afresh. ``dataset.json`` keeps every source's own record under ``sources``, sums their
+    counts, and gives ``config`` the summed split sizes and the list of seeds. Nothing at ``out`` is
+    touched until the whole set is written, and a bad source is refused before anything is.
+
+    :param sources: two or more folders written by :func:`render_dataset` (or by this function).
+    """
+    out = Path(out)
+    sources = [Path(s) for s in sources]
+    if len(sources) < 2:
+        raise DetectorError(f"merging needs two or more data sets, got {len(sources)}")
+    names = [s.name for s in sources]
+    if len(set(names)) < len(names):
+        raise DetectorError(f"data sets to merge must have distinct folder names (their files are renamed by it): {', '.join(names)}")
+    metas = []
+    for s in sources:
+        missing = [f for f in ("dataset.json", "coco_train.json", "coco_val.json") if not (s / f).is_file()]
+        if missing:
+            raise DetectorError(f"{s} is not a rendered data set (no {', '.join(missing)}): render one with "
+                                f"`harness detectors dataset --out {s}`")
+        if s.resolve() == out.resolve():
+            raise DetectorError(f"--out {out} is one of the data sets being merged; write the merge to a new folder")
+        metas.append(json.loads((s / "dataset.json").read_text()))
+    shapes = {(m["config"]["width"], m["config"]["height"]) for m in metas}
+    if len(shapes) > 1:
+        raise DetectorError("data sets to merge must share one image size, not " + ", ".join(f"{w}x{h}" for w, h in sorted(shapes)))
+    tmp = out.with_name(out.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    for split in ("train", "val"):
+        (tmp / "images" / split).mkdir(parents=True)
+        (tmp / "labels" / split).mkdir(parents=True)
+        coco = {"images": [], "annotations": [], "categories": [{"id": i, "name": c} for i, c in enumerate(CLASS_NAMES)]}
+        for s in tqdm(sources, desc=f"merging {split}", unit="set"):
+            src = json.loads((s / f"coco_{split}.json").read_text())
+            new_id = {}
+            for im in src["images"]:
+                name = f"{s.name}_{Path(im['file_name']).name}"
+                _link_or_copy(s / im["file_name"], tmp / "images" / split / name)
+                label = s / "labels" / split / f"{Path(im['file_name']).stem}.txt"
+                _link_or_copy(label, tmp / "labels" / split / f"{Path(name).stem}.txt")
+                new_id[im["id"]] = len(coco["images"])
+                coco["images"].append(im | {"id": new_id[im["id"]], "file_name": f"images/{split}/{name}"})
+            for a in src["annotations"]:
+                coco["annotations"].append(a | {"id": len(coco["annotations"]), "image_id": new_id[a["image_id"]]})
+        (tmp / f"coco_{split}.json").write_text(json.dumps(coco))
+    (width, height), = shapes
+    counts = {}
+    for m in metas:
+        for k, v in m["counts"].items():
+            counts[k] = counts.get(k, 0) + v
+    config = {"merge_of": [str(s) for s in sources], "train": sum(m["config"]["train"] for m in metas),
+              "val": sum(m["config"]["val"] for m in metas), "seed": [m["config"]["seed"] for m in metas],
+              "width": width, "height": height}
+    meta = ({"command": command} if command else {}) | {"config": config, "counts": counts, "sources": metas}
+    return _finish(tmp, out, meta)

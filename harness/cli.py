@@ -142,6 +142,19 @@ def detectors_dataset(
     Console().print(f"wrote {path}: {counts['images']} images{mined}")
 
 
+@detectors_app.command("merge")
+def detectors_merge(
+    sources: list[Path] = typer.Argument(..., help="two or more rendered data sets"),
+    out: Path = typer.Option(..., help="folder to write (replaced when done; not one of the sources)"),
+) -> None:
+    """Join rendered data sets into one (hard links where possible), e.g. a new set and the hard negatives of an old one."""
+    from detectors.dataset import merge_datasets
+
+    path = merge_datasets(sources, out, command="harness " + " ".join(sys.argv[1:]))
+    counts = json.loads((path.parent / "dataset.json").read_text())["counts"]
+    Console().print(f"wrote {path}: {counts['images']} images from {len(sources)} data sets")
+
+
 #: the detectors the project trains and ships weights for, as the env runs them (ONNX Runtime)
 _SHIPPED_DETECTORS = ("yolov8n-onnx", "ssdlite-onnx", "frcnn-onnx", "yolox-nano-onnx")
 

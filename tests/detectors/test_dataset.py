@@ -8,7 +8,7 @@ import pytest
 from detectors import registry
 from detectors.base import DetectorError, Detections, Detector
 from detectors.curves import background_views, iter_background_views
-from detectors.dataset import HARD_NEGATIVE_STREAM, DatasetConfig, _scenario, labels_of, render_dataset
+from detectors.dataset import HARD_NEGATIVE_STREAM, DatasetConfig, _scenario, labels_of, merge_datasets, render_dataset
 from scenes.spec import CameraSpec
 
 
@@ -77,3 +77,58 @@ def test_an_unknown_mining_detector_fails_before_anything_is_written(tmp_path):
     with pytest.raises(DetectorError, match="needs --hard-negatives-of"):
         render_dataset(DatasetConfig(out=str(out), hard_negatives_weights="x.onnx"))
     assert (out / "keep.txt").read_text() == "earlier set" and not (tmp_path / "ds.partial").exists()
+
+
+def test_merged_sets_keep_every_image_label_and_hard_negative(world, tmp_path, monkeypatch, capsys):
+    from harness.cli import main
+
+    monkeypatch.setitem(registry._REGISTRY, "fires-sure", registry.DetectorEntry("tests.detectors.test_dataset:_WholeFrame", {"score": 0.9}))
+    a, b, out = tmp_path / "a", tmp_path / "b", tmp_path / "ab"
+    render_dataset(DatasetConfig(out=str(a), train=2, val=1, seed=1, hard_negatives_of="fires-sure", hard_negative_views=2), world=world)
+    render_dataset(DatasetConfig(out=str(b), train=3, val=1, seed=2, background_prob=0.0), world=world)
+    main(["detectors", "merge", str(a), str(b), "--out", str(out)])
+    assert "from 2 data sets" in capsys.readouterr().out
+    meta_a, meta_b, meta = (json.loads((d / "dataset.json").read_text()) for d in (a, b, out))
+    assert meta["counts"] == {k: meta_a["counts"].get(k, 0) + meta_b["counts"].get(k, 0) for k in meta_a["counts"] | meta_b["counts"]}
+    assert meta["sources"] == [meta_a, meta_b] and meta["config"]["seed"] == [1, 2] and meta["config"]["train"] == 5
+    for split in ("train", "val"):
+        parts = [json.loads((d / f"coco_{split}.json").read_text()) for d in (a, b)]
+        coco = json.loads((out / f"coco_{split}.json").read_text())
+        assert len(coco["images"]) == sum(len(p["images"]) for p in parts) == len({im["id"] for im in coco["images"]})
+        assert len(coco["annotations"]) == sum(len(p["annotations"]) for p in parts)
+        for name, part in zip("ab", parts):  # each image keeps its own boxes, under its new name and id
+            for im in part["images"]:
+                merged = next(m for m in coco["images"] if m["file_name"] == f"images/{split}/{name}_{im['file_name'].split('/')[-1]}")
+                assert (out / merged["file_name"]).read_bytes() == (tmp_path / name / im["file_name"]).read_bytes()
+                boxes = lambda c, i: sorted(x["bbox"] for x in c["annotations"] if x["image_id"] == i)  # noqa: E731
+                assert boxes(coco, merged["id"]) == boxes(part, im["id"])
+                stem = merged["file_name"].split("/")[-1][:-4]
+                assert (out / "labels" / split / f"{stem}.txt").read_text() == \
+                    (tmp_path / name / "labels" / split / f"{im['file_name'].split('/')[-1][:-4]}.txt").read_text()
+    assert len(list((out / "images" / "train").glob("a_train_hardneg_*"))) == meta_a["counts"]["hard_negatives"] >= 1
+    assert f"path: {out.resolve()}" in (out / "data.yaml").read_text()
+
+
+def test_bad_merges_are_refused_before_anything_is_written(world, tmp_path, capsys):
+    from harness.cli import main
+
+    a, other, out = tmp_path / "a", tmp_path / "other" / "a", tmp_path / "out"
+    render_dataset(DatasetConfig(out=str(a), train=1, val=1, seed=1), world=world)
+    out.mkdir()
+    (out / "keep.txt").write_text("earlier set")
+    cases = {
+        "needs two or more": [str(a)],
+        "is not a rendered data set": [str(a), str(tmp_path / "missing")],
+        "distinct folder names": [str(a), str(other)],
+    }
+    for message, sources in cases.items():
+        with pytest.raises(SystemExit) as e:
+            main(["detectors", "merge", *sources, "--out", str(out)])
+        assert e.value.code == 2 and message in " ".join(capsys.readouterr().err.split()), message
+    small = tmp_path / "small"
+    render_dataset(DatasetConfig(out=str(small), train=1, val=1, seed=2, width=160, height=120), world=world)
+    with pytest.raises(DetectorError, match="share one image size, not 160x120, 320x240"):
+        merge_datasets([a, small], out)
+    with pytest.raises(DetectorError, match="is one of the data sets being merged"):
+        merge_datasets([a, small], small)
+    assert (out / "keep.txt").read_text() == "earlier set" and not (tmp_path / "out.partial").exists()
