@@ -65,7 +65,8 @@ def _dataset_size(data: Path) -> dict:
     # the whole generation config (background share, decoy and weather mix), so the data set can be rendered again
     return {"train": meta["config"]["train"], "val": meta["config"]["val"], "seed": meta["config"]["seed"],
             "background_prob": meta["config"].get("background_prob"), "command": meta.get("command"),
-            "config": meta["config"], "counts": meta["counts"]}
+            "config": meta["config"], "counts": meta["counts"]} \
+        | ({"sources": [{"command": s.get("command"), "config": s["config"]} for s in meta["sources"]]} if "sources" in meta else {})
 
 
 def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:

@@ -107,6 +107,9 @@ def test_merged_sets_keep_every_image_label_and_hard_negative(world, tmp_path, m
                     (tmp_path / name / "labels" / split / f"{im['file_name'].split('/')[-1][:-4]}.txt").read_text()
     assert len(list((out / "images" / "train").glob("a_train_hardneg_*"))) == meta_a["counts"]["hard_negatives"] >= 1
     assert f"path: {out.resolve()}" in (out / "data.yaml").read_text()
+    from detectors.train import _dataset_size  # a card trained on the merge says how to render each source again
+
+    assert [s["config"]["seed"] for s in _dataset_size(out)["sources"]] == [1, 2] and "sources" not in _dataset_size(a)
 
 
 def test_bad_merges_are_refused_before_anything_is_written(world, tmp_path, capsys):
