@@ -255,6 +255,8 @@ def _finish(tmp: Path, out: Path, meta: dict) -> Path:
 
 
 def _link_or_copy(src: Path, dst: Path) -> None:
+    if not src.is_file():
+        raise DetectorError(f"{src} is missing: that data set is incomplete (render it again)")
     try:
         os.link(src, dst)  # a hard link: no second copy, and it outlives the source set being rendered again
     except OSError:

@@ -1,6 +1,7 @@
 """How the data set draws its views (the rendering layout is tested in test_training)."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -134,4 +135,8 @@ def test_bad_merges_are_refused_before_anything_is_written(world, tmp_path, caps
         merge_datasets([a, small], out)
     with pytest.raises(DetectorError, match="is one of the data sets being merged"):
         merge_datasets([a, small], small)
+    shutil.copytree(a, tmp_path / "c")
+    (tmp_path / "c" / "labels" / "val" / "val_000000.txt").unlink()
+    with pytest.raises(DetectorError, match="val_000000.txt is missing: that data set is incomplete"):
+        merge_datasets([a, tmp_path / "c"], out)
     assert (out / "keep.txt").read_text() == "earlier set" and not (tmp_path / "out.partial").exists()
