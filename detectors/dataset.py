@@ -295,6 +295,25 @@ def merge_datasets(sources: list[Path], out: Path, command: str | None = None) -
     tmp = out.with_name(out.name + ".partial")
     if tmp.exists():
         shutil.rmtree(tmp)
+    try:
+        _merge_splits(sources, tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)  # a source found incomplete half-way leaves nothing behind
+        raise
+    (width, height), = shapes
+    counts = {}
+    for m in metas:
+        for k, v in m["counts"].items():
+            counts[k] = counts.get(k, 0) + v
+    config = {"merge_of": [str(s) for s in sources], "train": sum(m["config"]["train"] for m in metas),
+              "val": sum(m["config"]["val"] for m in metas), "seed": [m["config"]["seed"] for m in metas],
+              "width": width, "height": height}
+    meta = ({"command": command} if command else {}) | {"config": config, "counts": counts, "sources": metas}
+    return _finish(tmp, out, meta)
+
+
+def _merge_splits(sources: list[Path], tmp: Path) -> None:
+    """Link every image and label of ``sources`` into ``tmp``, renamed by set, with one COCO json per split."""
     for split in ("train", "val"):
         (tmp / "images" / split).mkdir(parents=True)
         (tmp / "labels" / split).mkdir(parents=True)
@@ -312,13 +331,3 @@ def merge_datasets(sources: list[Path], out: Path, command: str | None = None) -
             for a in src["annotations"]:
                 coco["annotations"].append(a | {"id": len(coco["annotations"]), "image_id": new_id[a["image_id"]]})
         (tmp / f"coco_{split}.json").write_text(json.dumps(coco))
-    (width, height), = shapes
-    counts = {}
-    for m in metas:
-        for k, v in m["counts"].items():
-            counts[k] = counts.get(k, 0) + v
-    config = {"merge_of": [str(s) for s in sources], "train": sum(m["config"]["train"] for m in metas),
-              "val": sum(m["config"]["val"] for m in metas), "seed": [m["config"]["seed"] for m in metas],
-              "width": width, "height": height}
-    meta = ({"command": command} if command else {}) | {"config": config, "counts": counts, "sources": metas}
-    return _finish(tmp, out, meta)
