@@ -376,6 +376,7 @@ def run_suite(suite_name: str, scale: str = "quick", out: Path | str = "runs/run
         raise
     finally:
         bar.close()
+        _drop_superseded(results_path)  # the reruns just appended supersede older lines: keep the file tidy
         timing = {"seconds": round(time.time() - t0, 1), "episodes_run": finished, "episodes_total": len(jobs),
                   "episodes_skipped_stale": len(skipped),
                   "workers": workers, "executor": executor}

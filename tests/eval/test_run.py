@@ -149,7 +149,8 @@ def test_resume_reruns_the_episodes_of_a_retrained_policy(tmp_path):
     assert len((out / "results.jsonl").read_text().splitlines()) == 4
     shutil.copy(POLICIES_DIR / "dqn_no_rpos" / "policy.zip", weights)  # retrained
     run_suite(str(suite), out=out, resume=True, log_episodes=False)
-    assert len((out / "results.jsonl").read_text().splitlines()) == 6  # the 2 learned episodes again, not the baseline's
+    # the 2 learned episodes ran again, not the baseline's, and their old lines are gone once the run ends
+    assert len((out / "results.jsonl").read_text().splitlines()) == 4
     latest = {r["id"]: r for r in read_results(out)}
     assert latest.keys() == first.keys()
     assert {r["policy_version"] for r in latest.values() if r["policy"] != "static"} == {policy_version(f"dqn:{weights}")} != {old}
@@ -165,10 +166,7 @@ def test_resume_reruns_the_episodes_of_a_changed_baseline(tmp_path, monkeypatch)
     monkeypatch.setattr(StaticPolicy, "revision", 1)  # its behaviour changed
     assert policy_version("static") == "rev1"
     run_suite(str(suite), out=out, resume=True, log_episodes=False)
-    assert len((out / "results.jsonl").read_text().splitlines()) == 4
-    assert {r["policy_version"] for r in read_results(out)} == {"rev1"}
-    run_suite(str(suite), out=out, resume=True, log_episodes=False)  # nothing changed since: nothing runs
-    assert len((out / "results.jsonl").read_text().splitlines()) == 2  # and the superseded lines are gone
+    assert len((out / "results.jsonl").read_text().splitlines()) == 2  # rerun, and the superseded lines are gone
     assert {r["policy_version"] for r in read_results(out)} == {"rev1"}
 
 
@@ -274,7 +272,8 @@ def test_resume_reruns_the_episodes_of_a_retrained_detector(tmp_path):
         assert detector_version("test-retrained") != old
         run_suite(suite, out=out, resume=True, log_episodes=False)
         lines = (out / "results.jsonl").read_text().splitlines()
-        assert len(lines) == 3 and json.loads(lines[-1])["detector"] == "test-retrained"  # only its episode again
+        # only its episode again, appended, and its old line dropped at the run's end
+        assert len(lines) == 2 and json.loads(lines[-1])["detector"] == "test-retrained"
         assert {r["detector_version"] for r in read_results(out) if r["detector"] == "test-retrained"} == {
             detector_version("test-retrained")}
     finally:
