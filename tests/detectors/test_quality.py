@@ -68,11 +68,7 @@ def test_median_confidence_on_large_daylight_vehicles(name, daylight_views):
 _YOLO_CUTOUT = pytest.mark.xfail(strict=True, reason=(
     "YOLOv8n with binary score targets scores the cut-out 0.92 vehicle (0.75 decoy) at 44 px, zoom 1; "
     "judged decoy alone (1.00) at 65 px, zoom 1.5. The peak-target weights passed (decoy 0.86)."))
-_YOLOX_CUTOUT = pytest.mark.xfail(strict=True, reason=(
-    "YOLOX-nano (30 epochs from scratch, then 8 with binary score targets, 5 + 6 + 10 on mined hard negatives and 7 on "
-    "two mined sets joined) scores the cut-out 0.73 vehicle at zoom 1 (none at zoom 1.5): it calls 34% of the hold-out "
-    "decoys a vehicle"))
-_KNOWN_MISSES = {("yolov8n-onnx", "cutout"): _YOLO_CUTOUT, ("yolox-nano-onnx", "cutout"): _YOLOX_CUTOUT}
+_KNOWN_MISSES = {("yolov8n-onnx", "cutout"): _YOLO_CUTOUT}
 _DECOY_CASES = [pytest.param(name, kind, marks=[_KNOWN_MISSES[name, kind]] if (name, kind) in _KNOWN_MISSES else [])
                 for name in SHIPPED for kind in ("cutout", "block")]
 
