@@ -63,10 +63,12 @@ class TrainConfig:
 def _dataset_size(data: Path) -> dict:
     meta = json.loads((data / "dataset.json").read_text())
     # the whole generation config (background share, decoy and weather mix), so the data set can be rendered again
-    return {"train": meta["config"]["train"], "val": meta["config"]["val"], "seed": meta["config"]["seed"],
+    size = {"train": meta["config"]["train"], "val": meta["config"]["val"], "seed": meta["config"]["seed"],
             "background_prob": meta["config"].get("background_prob"), "command": meta.get("command"),
-            "config": meta["config"], "counts": meta["counts"]} \
-        | ({"sources": [{"command": s.get("command"), "config": s["config"]} for s in meta["sources"]]} if "sources" in meta else {})
+            "config": meta["config"], "counts": meta["counts"]}
+    if "sources" in meta:  # a merged set: how to render each of its sources again
+        size["sources"] = [{"command": s.get("command"), "config": s["config"]} for s in meta["sources"]]
+    return size
 
 
 def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
