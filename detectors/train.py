@@ -21,7 +21,7 @@ from pathlib import Path
 from .base import DetectorError
 from .registry import WEIGHTS_DIR
 
-__all__ = ["TrainConfig", "train_detector", "TRAINABLE"]
+__all__ = ["TrainConfig", "train_detector", "lineage", "TRAINABLE"]
 
 TRAINABLE = ("yolov8n", "ssdlite", "frcnn", "yolox-nano")
 
@@ -139,7 +139,7 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         parent = json.loads(parent_card.read_text()) if parent_card else {"weights": cfg.init}
     card = {
         "name": cfg.name,
-        "fine_tuned_from": parent,
+        "fine_tuned_from": lineage(parent),
         "backbone_from": cfg.backbone_from or None,
         "weights_dtype": "float32" if cfg.name in ("yolov8n", "yolox-nano") else "int8 matrices (per-row scale), float16 rest",
         "command": command or " ".join(sys.argv),
@@ -161,6 +161,35 @@ def train_detector(cfg: TrainConfig, command: str | None = None) -> dict:
         run = RunFiles(card, Path(weights), Path(onnx_path), Path(plot))
         install(cfg.name, run, card | {"version": run.version, "installed": f"by {card['command']}"}, WEIGHTS_DIR)
     return card
+
+
+# what a card keeps of each ancestor: enough to retrace and compare, not its measurements
+_ANCESTOR_FIELDS = ("name", "version", "weights", "command", "train_seconds", "val_map50", "val_map50_vehicle",
+                    "val_map50_decoy", "installed")
+
+
+def lineage(parent: dict | None) -> list[dict]:
+    """The models a card's weights descend from, parent first, each as a short summary.
+
+    A flat list keeps a card readable after many fine-tuning generations; an
+    older card that nests its parent's whole card (``fine_tuned_from`` a dict)
+    is read the same way.
+
+    :param parent: the parent's card (or ``{"weights": path}`` when it has none); None for a model trained from scratch.
+    :return: one summary per ancestor (its data set as the command that made it), nearest first.
+    """
+    chain, queue = [], [parent] if isinstance(parent, dict) else list(parent or [])
+    while queue:
+        card = queue.pop(0)
+        summary = {k: card[k] for k in _ANCESTOR_FIELDS if k in card}
+        if isinstance(card.get("dataset"), dict) and "command" in card["dataset"]:
+            summary["dataset"] = card["dataset"]["command"]
+        elif "dataset" in card:
+            summary["dataset"] = card["dataset"]
+        chain.append(summary)
+        older = card.get("fine_tuned_from")
+        queue = ([older] if isinstance(older, dict) else list(older or [])) + queue
+    return chain
 
 
 def _relative(path: Path | str, root: Path) -> str:

@@ -11,7 +11,7 @@ from detectors.dataset import DatasetConfig, render_dataset
 from detectors.registry import WEIGHTS_DIR, make_detector
 from detectors.ship import run_files
 from detectors.torchvision_models import build_model, transfer_backbone
-from detectors.train import TrainConfig, train_detector
+from detectors.train import TrainConfig, lineage, train_detector
 
 
 @pytest.fixture(scope="module")
@@ -94,16 +94,32 @@ def test_shipped_curves_plot_every_card(tmp_path):
         plot_shipped_curves(tmp_path / "empty")
 
 
+def test_lineage_flattens_nested_and_flat_cards():
+    root = {"name": "m", "version": "a", "command": "c0", "measured": {"x": 1}, "fine_tuned_from": None}
+    nested = {"name": "m", "version": "b", "command": "c1", "dataset": {"command": "d1", "counts": {}},
+              "confidence_by_height": [], "fine_tuned_from": {"name": "m", "version": "ab", "fine_tuned_from": root}}
+    chain = lineage(nested)
+    assert [a["version"] for a in chain] == ["b", "ab", "a"]
+    assert chain[0] == {"name": "m", "version": "b", "command": "c1", "dataset": "d1"}
+    # a card already flat: its list continues the chain
+    flat = {"name": "m", "version": "c", "fine_tuned_from": chain}
+    assert [a["version"] for a in lineage(flat)] == ["c", "b", "ab", "a"]
+    assert lineage(None) == [] and lineage({"weights": "w.pt"}) == [{"weights": "w.pt"}]
+
+
 @pytest.mark.skipif(not (WEIGHTS_DIR / "ssdlite.pt").is_file(), reason="SSDlite weights not shipped")
 def test_fine_tune_records_its_parent(tiny_dataset, tmp_path):
     cfg = TrainConfig(name="ssdlite", data=str(tiny_dataset), epochs=1, batch=4, out=str(tmp_path), install=False,
                       init=str(WEIGHTS_DIR / "ssdlite.pt"), lr=1e-5)
     card = train_detector(cfg, command="test")
-    assert card["fine_tuned_from"]["name"] == "ssdlite" and card["fine_tuned_from"]["command"].startswith("harness detectors train")
+    parent = card["fine_tuned_from"][0]
+    assert parent["name"] == "ssdlite" and parent["command"].startswith("harness detectors train")
+    assert "confidence_by_height" not in parent and "measured" not in parent  # a summary, not the parent's whole card
     # from a candidate not yet shipped: its parent is that run's card
     candidate = run_files("ssdlite", tmp_path / "ssdlite").weights
     again = train_detector(replace(cfg, init=str(candidate), out=str(tmp_path / "again")), command="test again")
-    assert again["fine_tuned_from"]["command"] == "test" and again["fine_tuned_from"]["fine_tuned_from"]["name"] == "ssdlite"
+    assert [a["command"] for a in again["fine_tuned_from"][:2]] == ["test", card["fine_tuned_from"][0]["command"]]
+    assert all(isinstance(a, dict) and "fine_tuned_from" not in a for a in again["fine_tuned_from"])  # flat, however deep
 
 
 def test_compact_weights_round_trip(tmp_path):
