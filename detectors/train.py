@@ -168,14 +168,15 @@ _ANCESTOR_FIELDS = ("name", "version", "weights", "command", "train_seconds", "v
                     "val_map50_decoy", "installed")
 
 
-def lineage(parent: dict | None) -> list[dict]:
+def lineage(parent: dict | list[dict] | None) -> list[dict]:
     """The models a card's weights descend from, parent first, each as a short summary.
 
     A flat list keeps a card readable after many fine-tuning generations; an
     older card that nests its parent's whole card (``fine_tuned_from`` a dict)
     is read the same way.
 
-    :param parent: the parent's card (or ``{"weights": path}`` when it has none); None for a model trained from scratch.
+    :param parent: the parent's card (or ``{"weights": path}`` when it has none), or a list already flat;
+        None for a model trained from scratch.
     :return: one summary per ancestor (its data set as the command that made it), nearest first.
     """
     chain, queue = [], [parent] if isinstance(parent, dict) else list(parent or [])
