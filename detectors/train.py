@@ -179,17 +179,18 @@ def lineage(parent: dict | list[dict] | None) -> list[dict]:
         None for a model trained from scratch.
     :return: one summary per ancestor (its data set as the command that made it), nearest first.
     """
-    chain, queue = [], [parent] if isinstance(parent, dict) else list(parent or [])
+    def cards(entry) -> list[dict]:  # a nested card, a flat list or nothing
+        return [entry] if isinstance(entry, dict) else list(entry or [])
+
+    chain, queue = [], cards(parent)
     while queue:
         card = queue.pop(0)
         summary = {k: card[k] for k in _ANCESTOR_FIELDS if k in card}
-        if isinstance(card.get("dataset"), dict) and "command" in card["dataset"]:
-            summary["dataset"] = card["dataset"]["command"]
-        elif "dataset" in card:
-            summary["dataset"] = card["dataset"]
+        if "dataset" in card:
+            data = card["dataset"]
+            summary["dataset"] = data["command"] if isinstance(data, dict) and "command" in data else data
         chain.append(summary)
-        older = card.get("fine_tuned_from")
-        queue = ([older] if isinstance(older, dict) else list(older or [])) + queue
+        queue = cards(card.get("fine_tuned_from")) + queue
     return chain
 
 
