@@ -57,7 +57,7 @@ def plan_jobs(suites: list[SuiteSpec], scale: str, detectors: Optional[list[str]
         for ci, cell in enumerate(suite.cells):
             for pol in dict.fromkeys([*learned, *suite.baselines]):  # unique, in order
                 version = versions[pol]
-                for ep in range(suite.n_episodes(scale, pol)):
+                for ep in range(suite.n_episodes(scale, pol, cell)):
                     spec = cell_scenario(suite, ci, ep)
                     for det in dets:
                         jobs.append(EpisodeJob(

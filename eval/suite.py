@@ -46,6 +46,8 @@ class CellSpec(_Strict):
     scenario: dict = Field(default_factory=dict, description="ScenarioSpec fields fixed for the cell")
     distribution: dict = Field(default_factory=dict, description="ScenarioDistribution overrides for the drawn fields")
     aim: Literal["target", "decoy", "away"] = "target"
+    episodes: Optional[dict[Scale, int]] = Field(None, description="episodes of this cell for every policy (default: the "
+                                                 "suite's episodes and baseline_episodes); policy_episodes still apply")
     cycle: dict[str, list] = Field(default_factory=dict, description="distribution keys that take their values in turn, one "
                                    "per episode (shifted by the cell's index), so a few episodes cover every value; "
                                    "a single name stands for a one-name list (weathers: [fog, snow])")
@@ -143,6 +145,9 @@ class SuiteSpec(_Strict):
         for pattern, counts in self.policy_episodes.items():
             if set(counts) != {"quick", "paper"}:
                 raise ValueError(f"policy_episodes.{pattern}: give episodes for both quick and paper, got {counts}")
+        for cell in self.cells:
+            if cell.episodes is not None and set(cell.episodes) != {"quick", "paper"}:
+                raise ValueError(f"cells.{cell.name}.episodes: give episodes for both quick and paper, got {cell.episodes}")
         from scenes.spec import ScenarioSpec
 
         for cell in self.cells:  # fixed fields must be valid scenario fields
@@ -154,10 +159,17 @@ class SuiteSpec(_Strict):
                 raise ValueError(f"cells.{cell.name}.scenario.{loc}: {err['msg']}") from None
         return self
 
-    def n_episodes(self, scale: Scale, policy: str) -> int:
+    def n_episodes(self, scale: Scale, policy: str, cell: Optional[CellSpec] = None) -> int:
+        """Episodes of ``policy`` in ``cell`` (or in a cell without its own count) at ``scale``.
+
+        :param cell: a cell with its own ``episodes`` gives them to every policy that no
+            ``policy_episodes`` pattern matches.
+        """
         for pattern, counts in self.policy_episodes.items():
             if fnmatch.fnmatchcase(policy, pattern):
                 return counts[scale]
+        if cell is not None and cell.episodes is not None:
+            return cell.episodes[scale]
         if policy in BASELINES and self.baseline_episodes is not None:
             return self.baseline_episodes[scale]
         return self.episodes[scale]

@@ -23,6 +23,9 @@ cells:
   - {name: drive day, distribution: {routes: [drive], hours: [8.5, 16.0]}, cycle: {weathers: [clear, overcast, fog, rain, snow], speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
   - {name: drive dusk, distribution: {routes: [drive], hours: [17.4, 18.35]}, cycle: {weathers: [clear, overcast, fog, rain, snow], speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
   - {name: drive night, distribution: {routes: [drive], hours: [20.0, 28.0]}, cycle: {weathers: [clear, overcast, fog, rain, snow], speed_levels: [1, 2, 3, 4, 5, 6, 7]}}
+  # the daylight driving goal (85%) at 6 episodes a detector meant 6 of 6: 21 more episodes at
+  # paper scale, every daylight weather at every speed level once (3 x 7, cycled together)
+  - {name: drive day every speed, distribution: {routes: [drive], hours: [8.5, 16.0]}, cycle: {weathers: [clear, overcast, rain], speed_levels: [1, 2, 3, 4, 5, 6, 7]}, episodes: {quick: 0, paper: 21}}
 episodes: {quick: 2, paper: 10}
 max_steps: 128
 seed: 700

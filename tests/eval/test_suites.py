@@ -58,7 +58,7 @@ def test_cycled_fields_take_each_value_in_turn():
     weathers = [cell_scenario(s, day, ep).weather_name for ep in range(5)]
     assert sorted(weathers) == ["clear", "fog", "overcast", "rain", "snow"]  # every preset once in five episodes
     for ci, cell in enumerate(s.cells):
-        lighting = cell.name.split()[-1]
+        lighting = cell.name.split()[1]  # "near day", "drive day every speed"
         assert {conditions_of(cell_scenario(s, ci, ep))["lighting"] for ep in range(3)} == {lighting}
     drive = [c.name for c in s.cells].index("drive day")
     assert len({cell_scenario(s, drive, ep).speed_level for ep in range(7)}) == 7
@@ -89,6 +89,31 @@ def test_policy_patterns_expand_to_the_shipped_policies_and_may_match_none(tmp_p
     from eval.runner import plan_jobs
 
     assert {j.policy for j in plan_jobs([s], "quick")} == {"dqn", *seeds, *s.baselines}  # 0 episodes: not planned at all
+
+
+def test_a_cell_with_its_own_episodes_gives_them_to_every_policy(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\ntable: premise\npolicies: [oracle]\nbaselines: [static]\nepisodes: {quick: 2, paper: 10}\n"
+                 "cells: [{name: a, scenario: {route: near}},\n"
+                 "        {name: b, scenario: {route: near}, episodes: {quick: 0, paper: 21}}]\n")
+    s = load_suite(str(p))
+    from eval.runner import plan_jobs
+
+    for scale, want in (("quick", {"a": 2}), ("paper", {"a": 10, "b": 21})):
+        jobs = plan_jobs([s], scale, detectors=["yolov8n-onnx"])
+        for pol in ("oracle", "static"):
+            got = {c: sum(j.cell == c and j.policy == pol for j in jobs) for c in ("a", "b")}
+            assert {c: n for c, n in got.items() if n} == want, (scale, pol)
+    p.write_text(p.read_text().replace("{quick: 0, paper: 21}", "{paper: 21}"))
+    with pytest.raises(SuiteError, match="cells.b.episodes: give episodes for both quick and paper"):
+        load_suite(str(p))
+
+
+def test_the_premise_samples_every_daylight_weather_at_every_speed():
+    s = load_suite("premise")
+    ci = next(i for i, c in enumerate(s.cells) if c.name == "drive day every speed")
+    combos = {(spec.weather_name, spec.speed_level) for spec in (cell_scenario(s, ci, ep) for ep in range(21))}
+    assert combos == {(w, v) for w in ("clear", "overcast", "rain") for v in range(1, 8)}
 
 
 def test_a_pattern_with_options_gives_each_match_the_options(tmp_path):
