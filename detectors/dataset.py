@@ -72,6 +72,10 @@ class DatasetConfig:
     decoy_beside_prob: float = 0.0
     """chance that a parked target has a decoy on its own road a few metres along, both in view: a real
     car's side beside the printed cut-out of one, which a detector that sees them apart confuses"""
+    through_trees_prob: float = 0.0
+    """chance that a target view on the near or medium road (parked or driving) is placed so that the line of
+    sight from the mast to the vehicle passes a tree: its trunk or canopy crosses the car, as when a driving
+    car passes the roadside trees"""
     hard_negatives_of: str = ""
     """a detector entry (e.g. ``frcnn-onnx``) whose false alarms join the training split as images with no
     labels: background-only views it puts a vehicle box on; ``""`` mines none"""
@@ -101,7 +105,7 @@ def labels_of(
     return out
 
 
-def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
+def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec, trees: np.ndarray | None = None):
     zoom = float(math.exp(rng.uniform(0.0, math.log(cfg.zoom_max))))
     spec = random_scenario(rng, decoy_prob=cfg.decoy_prob, camera=cam, initial_zoom=zoom, aim_offset_frac=0.8)
     if rng.random() < cfg.background_prob:
@@ -110,6 +114,10 @@ def _scenario(cfg: DatasetConfig, rng: np.random.Generator, cam: CameraSpec):
     # Drawn only when asked for, so data sets rendered before the knob keep their images.
     if cfg.decoy_beside_prob > 0 and spec.route in ROUTE_DISTANCES_M and rng.random() < cfg.decoy_beside_prob:
         return _decoy_beside(spec, rng, cam)
+    if cfg.through_trees_prob > 0 and trees is not None and rng.random() < cfg.through_trees_prob:
+        behind = _behind_a_tree(spec, rng, cam, trees)
+        if behind is not None:
+            return behind
     if spec.decoys and rng.random() < cfg.aim_at_decoy_prob:
         d = spec.decoys[0]
         pan, tilt = look_at_angles([*cam.mount_xy_m, cam.mount_height_m], [ROUTE_DISTANCES_M[d.route] + 1.8, d.along_m, 0.9])
@@ -186,6 +194,29 @@ def _mining_detector(cfg: DatasetConfig) -> tuple[Detector | None, dict]:
     return det, {"detector": cfg.hard_negatives_of, "detector_version": version}
 
 
+def _behind_a_tree(spec: ScenarioSpec, rng: np.random.Generator, cam: CameraSpec, trees: np.ndarray) -> ScenarioSpec | None:
+    """``spec`` with its vehicle moved along its road to where a tree between it and the mast crosses the
+    line of sight (anywhere along the car's length), or None when no tree stands between them.
+
+    On the ``drive`` route that is where the car starts, so the first frame shows it passing the tree.
+    The far road is left out: the trees before it stand among the low blocks, which hide the car whole.
+    """
+    if spec.route == "far":
+        return None
+    road_x = ROUTE_DISTANCES_M["medium" if spec.route == "drive" else spec.route] + 1.8  # the far lane
+    mx, my = cam.mount_xy_m
+    dx = trees[:, 0] - mx
+    between = trees[(dx > 3.0) & (dx < road_x - mx - 3.0)]
+    # where each tree's sight line meets the lane, kept on the stretch the routes use
+    along = my + (between[:, 1] - my) * (road_x - mx) / (between[:, 0] - mx)
+    along = along[np.abs(along) < 150.0]
+    if len(along) == 0:
+        return None
+    y = float(along[rng.integers(len(along))]) + float(rng.uniform(-0.5, 0.5)) * _model_length(spec.vehicle_type)
+    # aimed closer than other views (0.8), so that the tree, not the frame edge, is what cuts the car
+    return spec.model_copy(update={"along_m": y, "aim_offset_frac": 0.3})
+
+
 def render_dataset(cfg: DatasetConfig, world: World | None = None, command: str | None = None) -> Path:
     """Render the data set described by ``cfg``; returns the ``data.yaml`` path.
 
@@ -201,6 +232,7 @@ def render_dataset(cfg: DatasetConfig, world: World | None = None, command: str 
         shutil.rmtree(tmp)
     cam = CameraSpec(width=cfg.width, height=cfg.height, zoom_max=cfg.zoom_max)
     world = world or World(cam)
+    trees = world.trees if cfg.through_trees_prob > 0 else None
     stats = {"images": 0, "vehicle": 0, "decoy": 0}
     for split, n, stream in (("train", cfg.train, 0), ("val", cfg.val, 1)):
         (tmp / "images" / split).mkdir(parents=True)
@@ -208,7 +240,7 @@ def render_dataset(cfg: DatasetConfig, world: World | None = None, command: str 
         coco = {"images": [], "annotations": [], "categories": [{"id": i, "name": c} for i, c in enumerate(CLASS_NAMES)]}
         for i in tqdm(range(n), desc=f"rendering {split}", unit="img"):
             rng = np.random.default_rng([cfg.seed, stream, i])
-            frame = world.initialize(_scenario(cfg, rng, cam))
+            frame = world.initialize(_scenario(cfg, rng, cam, trees))
             name = f"{split}_{i:06d}"
             cv2.imwrite(str(tmp / "images" / split / f"{name}.jpg"), frame.rgb[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, 92])
             lines = []

@@ -119,6 +119,9 @@ def detectors_dataset(
     decoy_beside: float = typer.Option(
         0.0, min=0.0, max=1.0, help="share of parked-target views with a decoy beside the vehicle on its road, both in view"
     ),
+    through_trees: float = typer.Option(
+        0.0, min=0.0, max=1.0, help="share of near- and medium-road target views with the vehicle placed where a roadside tree crosses it"
+    ),
     zoom_max: float = typer.Option(6.0, min=1.0, help="largest zoom drawn (the env's camera reaches 10)"),
     hard_negatives_of: str = typer.Option(
         "", help="a detector entry (e.g. frcnn-onnx): add the background-only views it puts a vehicle box on to the "
@@ -133,6 +136,7 @@ def detectors_dataset(
 
     path = render_dataset(DatasetConfig(out=str(out), train=train, val=val, seed=seed, width=width, height=height,
                                         background_prob=background, decoy_beside_prob=decoy_beside,
+                                        through_trees_prob=through_trees,
                                         zoom_max=zoom_max, hard_negatives_of=hard_negatives_of,
                                         hard_negatives_weights=str(hard_negatives_weights or ""),
                                         hard_negative_views=hard_negative_views, hard_negative_score=hard_negative_score),

@@ -66,6 +66,7 @@ class StaticWorld:
     :param occluders: (N, 8, 3) world-space bounding-box corners of static objects that
         cast sun shadows (buildings, tree trunks).
     :param canopies: (M, 4) leaf clumps as spheres (x, y, z, r), casting round shadows.
+    :param trees: (K, 2) ground positions (x, y) of the trees' trunks.
     :param texture_seed: seed of the generated textures.
     :param stats: triangles and materials (draw calls) of the static meshes.
     """
@@ -74,6 +75,7 @@ class StaticWorld:
     ground_ids: tuple[int, ...] = ()
     occluders: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 3)))
     canopies: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    trees: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     texture_seed: int = 0
     stats: dict = field(default_factory=dict)
     _textures: dict = field(default_factory=dict, repr=False)  # (name, variant) -> RenderTexture2D
@@ -201,6 +203,7 @@ def build_static_world(scene, rng: np.random.Generator, camera: CameraSpec, text
     mats = world.materials
     occluders: list[np.ndarray] = []
     canopies: list[list[float]] = []
+    trees: list[list[float]] = []
     white = [1.0, 1.0, 1.0]  # textured: the minimal shader takes the colour from the texture alone
     _material(mats, "ground", white, roughness=0.95, texture=world.texture("ground"))
     _material(mats, "road", white, roughness=0.7, texture=world.texture("road"))
@@ -286,6 +289,7 @@ def build_static_world(scene, rng: np.random.Generator, camera: CameraSpec, text
             mb.sphere(leaf, clump, radius, rings=4, sectors=6)
             canopies.append([*clump, radius])
         occluders.append(_box_corners([x, y, (h + 0.6) / 2], [0.2, 0.2, (h + 0.6) / 2]))  # the trunk
+        trees.append([x, y])
     for x in (ROUTE_DISTANCES_M["medium"] + 6, ROUTE_DISTANCES_M["far"] + 6):  # utility poles
         for y in np.arange(-165, 166, 30.0):  # offset so none stands right in front of the mast
             mb.cylinder("pole", [x, y, 4.5], 0.12, 4.5, sides=6, bottom=False)
@@ -308,5 +312,6 @@ def build_static_world(scene, rng: np.random.Generator, camera: CameraSpec, text
     world.ground_ids = (ground.per_scene_id,)
     world.occluders = np.array(occluders)
     world.canopies = np.array(canopies)
+    world.trees = np.array(trees)
     world.stats = {"triangles": flat.triangle_count() + mb.triangle_count(), "materials": len(flat.keys) + len(mb.keys)}
     return world

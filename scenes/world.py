@@ -232,6 +232,13 @@ class World:
         self._lamp_material = static.materials["lamp"]
         self._static = static
 
+    @property
+    def trees(self) -> np.ndarray:
+        """(K, 2) ground positions (x, y) of the trees' trunks; builds the world if it is not built yet."""
+        if self.scene is None:
+            self.build()
+        return self._static.trees
+
     def _build_instance(self, name: str) -> _Instance:
         sapien = self._sapien
         model = build_model(name)

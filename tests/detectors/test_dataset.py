@@ -40,6 +40,23 @@ def test_decoy_beside_puts_both_on_one_road_in_view(world):
     assert seen >= 5, f"vehicle and decoy both labelled in only {seen} views"
 
 
+def test_through_trees_puts_a_tree_across_the_vehicle(world):
+    cam = CameraSpec(width=320, height=240, zoom_max=6.0)
+    crossed = {}
+    for knob in (0.0, 1.0):
+        cfg = DatasetConfig(through_trees_prob=knob, background_prob=0.0, decoy_prob=0.0)
+        crossed[knob] = 0
+        for i in range(16):
+            spec = _scenario(cfg, np.random.default_rng([5, 0, i]), cam, world.trees)
+            if spec.route == "far":
+                continue  # the knob leaves the far road alone
+            target = world.initialize(spec).target
+            x0, y0, x1, y1 = target.box
+            inside = x0 > 1 and y0 > 1 and x1 < cam.width - 1 and y1 < cam.height - 1  # not cut by the frame edge
+            crossed[knob] += inside and target.visible_fraction < 0.97
+    assert crossed[1.0] >= 5 and crossed[1.0] >= 3 * max(crossed[0.0], 1), crossed
+
+
 
 def test_hard_negatives_join_the_training_split_unlabelled(world, tmp_path, monkeypatch):
     for name, score in (("fires-sure", 0.9), ("fires-unsure", 0.2)):
