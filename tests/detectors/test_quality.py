@@ -69,8 +69,8 @@ _YOLO_CUTOUT = pytest.mark.xfail(strict=True, reason=(
     "YOLOv8n with binary score targets scores the cut-out 0.92 vehicle (0.75 decoy) at 44 px, zoom 1; "
     "judged decoy alone (1.00) at 65 px, zoom 1.5. The peak-target weights passed (decoy 0.86)."))
 _YOLOX_CUTOUT = pytest.mark.xfail(strict=True, reason=(
-    "YOLOX-nano c91ecc54a75c scores the cut-out 0.56 vehicle (0.71 decoy) at 44 px, zoom 1; "
-    "judged decoy alone (0.96) at 65 px, zoom 1.5. The 02e8f460f4d0 weights passed."))
+    "YOLOX-nano 945b187158ea scores the cut-out 0.80 vehicle (0.72 decoy) at 44 px, zoom 1; "
+    "judged decoy alone (0.94) at 65 px, zoom 1.5. c91ecc54a75c scored it 0.56; 02e8f460f4d0 passed."))
 _KNOWN_MISSES = {("yolov8n-onnx", "cutout"): _YOLO_CUTOUT, ("yolox-nano-onnx", "cutout"): _YOLOX_CUTOUT}
 _DECOY_CASES = [pytest.param(name, kind, marks=[_KNOWN_MISSES[name, kind]] if (name, kind) in _KNOWN_MISSES else [])
                 for name in SHIPPED for kind in ("cutout", "block")]
