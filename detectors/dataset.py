@@ -199,9 +199,10 @@ def _behind_a_tree(spec: ScenarioSpec, rng: np.random.Generator, cam: CameraSpec
     line of sight (anywhere along the car's length), or None when no tree stands between them.
 
     On the ``drive`` route that is where the car starts, so the first frame shows it passing the tree.
-    The far road is left out: the trees before it stand among the low blocks, which hide the car whole.
+    The far road (and a custom path) is left out: the trees in front of the far road stand among the low
+    blocks, which hide the car whole.
     """
-    if spec.route == "far":
+    if spec.route not in ("near", "medium", "drive"):
         return None
     road_x = ROUTE_DISTANCES_M["medium" if spec.route == "drive" else spec.route] + 1.8  # the far lane
     mx, my = cam.mount_xy_m
