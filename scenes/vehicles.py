@@ -16,10 +16,12 @@ wheels are lathed tyres and rims. Faces are flat-shaded (one normal per
 triangle, vertices not shared) except the round sides of tyres and rims.
 
 Seven vehicle types (sedan, SUV, pickup, van, bus, truck, sports car) have
-wheels, windows and lights. Two decoys pass for a vehicle from far away but
-not up close: ``cutout`` is a flat printed car side on a board cut to its
-outline, with stakes; ``block`` is a car-sized painted shape with windows and
-wheels painted on. Both wear car paint (see :mod:`scenes.world`).
+wheels, windows and lights. Two decoys are meant to pass for a vehicle from
+far away but not up close: ``cutout`` is a flat printed car side on a board
+cut to its outline, with stakes; ``block`` is a car-sized painted shape with
+windows and wheels painted on. Both wear car paint (see :mod:`scenes.world`).
+The block's outline is two stacked boxes, not a car's, which the detectors
+see even at 13 px (the README's Known limits).
 """
 
 from __future__ import annotations
@@ -857,8 +859,9 @@ def cutout() -> Model:
 def block() -> Model:
     """A car-sized painted shape: windows and wheels painted on flat sides, no arches, glass or lights.
 
-    From afar its outline, paint and dark patches are a car's; up close it is
-    a matte box with bevelled edges and nothing standing proud of it.
+    From afar its size, paint and dark patches are a car's, its outline (a
+    box with a box cabin, black wheels with no hubcaps) less so; up close it
+    is a matte box with bevelled edges and nothing standing proud of it.
     """
     m = Model("block", length=4.5, width=1.81, height=1.45, is_decoy=True)  # the paint stands 4 mm proud
     lower = _Prism(np.array([(-2.25, 0.0), (2.25, 0.0), (2.25, 0.9), (-2.25, 0.9)]), -0.9, 0.9, 0.06)
